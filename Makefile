@@ -1,0 +1,66 @@
+# Two entry points for a fresh machine: `make demo` and `make test`. Each
+# creates .venv if it is missing, installs every dependency (pinned in
+# pyproject.toml), builds the Rust extension in release mode, then runs.
+
+PYTHON_BOOTSTRAP ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+# Re-install dependencies whenever pyproject.toml changes.
+DEPS_STAMP := $(VENV)/.sizer-deps-installed
+
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PYO3_PYTHON := $(abspath $(PY))
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+
+.PHONY: all demo test build lint format bench bench-rust clean
+
+all: test
+
+$(PY):
+	$(PYTHON_BOOTSTRAP) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+
+$(DEPS_STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet "maturin==1.16.0"
+	# Installs the package (editable) with its dev dependencies, torch included.
+	$(VENV)/bin/maturin develop --release --extras dev
+	touch $@
+
+# Rebuild the extension in place; cargo makes this a no-op when nothing changed.
+build: $(DEPS_STAMP)
+	$(VENV)/bin/maturin develop --release --skip-install --quiet
+
+demo: build
+	$(VENV)/bin/sizer showcase --out demo_output
+
+lint: $(DEPS_STAMP)
+	cargo fmt --check
+	cargo clippy --release --all-targets -- -D warnings
+	cargo clippy --release --all-targets --features python -- -D warnings
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: build lint
+	cargo test --release
+	$(VENV)/bin/mypy src/sizer tests benches
+	$(PY) -m mypy.stubtest sizer._core
+	$(PY) -m pytest
+
+format: $(DEPS_STAMP)
+	cargo fmt
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+# Side-by-side timings against peer libraries (installs the `bench` extra).
+BENCH_EXTRA = $(PY) -c "import tomllib; print(' '.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['bench']))"
+
+bench: build
+	$(PY) -m pip install --quiet $$($(BENCH_EXTRA))
+	$(PY) benches/peers.py
+
+bench-rust:
+	cargo bench --bench kernels
+
+clean:
+	cargo clean
+	rm -rf $(VENV) demo_output

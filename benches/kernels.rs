@@ -1,0 +1,170 @@
+//! Criterion benches for every kernel of the Rust core, on the workloads of
+//! DESIGN §7: an SMPL-sized body surrogate (6,890 v / 13,776 f), 7,000 query
+//! points 0-30 mm off it, 64 body/query pairs, gather-sum at m = 7,000,
+//! n = 6,890, K = 50, and a 300k-vertex OBJ.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use sizer::bvh::{MeshBvh, closest_points_batched};
+use sizer::gather::{GatherShape, gather_sum, gather_sum_backward};
+use sizer::graph::{Adjacency, geodesic_distances, geodesic_knn, mesh_edges};
+use sizer::io::{MeshData, parse_obj, write_obj};
+use sizer::measures::{surface_area, surface_area_batched, vertex_normals};
+use sizer::shapes::body_like;
+
+/// Deterministic pseudo-random numbers in [0, 1).
+fn uniform(count: usize, seed: u64) -> Vec<f32> {
+    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+    (0..count)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32) / (1u64 << 24) as f32
+        })
+        .collect()
+}
+
+/// Points near the surface: vertices of the mesh moved by up to 30 mm.
+fn near_surface(vertices: &[[f32; 3]], count: usize, seed: u64) -> Vec<[f32; 3]> {
+    let noise = uniform(4 * count, seed);
+    (0..count)
+        .map(|i| {
+            let v = vertices[(noise[4 * i] * vertices.len() as f32) as usize % vertices.len()];
+            [0, 1, 2].map(|c| v[c] + (noise[4 * i + 1 + c] - 0.5) * 0.06)
+        })
+        .collect()
+}
+
+fn closest(c: &mut Criterion) {
+    let (vertices, faces) = body_like(84, 82, 0);
+    let queries = near_surface(&vertices, 7000, 1);
+    c.bench_function("bvh_build_13776", |b| {
+        b.iter(|| MeshBvh::new(black_box(&vertices), &faces).unwrap())
+    });
+    let bvh = MeshBvh::new(&vertices, &faces).unwrap();
+    c.bench_function("closest_points_7000", |b| {
+        b.iter(|| bvh.closest_points(black_box(&queries)))
+    });
+    c.bench_function("closest_points_7000_with_build", |b| {
+        b.iter(|| {
+            MeshBvh::new(black_box(&vertices), &faces)
+                .unwrap()
+                .closest_points(&queries)
+        })
+    });
+    c.bench_function("signed_distances_7000", |b| {
+        b.iter(|| bvh.signed_distances(black_box(&queries)))
+    });
+    let batch = 64;
+    let many_vertices: Vec<[f32; 3]> = (0..batch).flat_map(|_| vertices.iter().copied()).collect();
+    let many_queries: Vec<[f32; 3]> = (0..batch)
+        .flat_map(|b| near_surface(&vertices, 7000, b as u64))
+        .collect();
+    let mut group = c.benchmark_group("closest_points_batched");
+    group.sample_size(10);
+    group.bench_function("64x7000", |b| {
+        b.iter(|| closest_points_batched(&many_vertices, &faces, &many_queries, batch).unwrap())
+    });
+    group.finish();
+}
+
+fn measures(c: &mut Criterion) {
+    let (vertices, faces) = body_like(84, 82, 0);
+    c.bench_function("surface_area_13776", |b| {
+        b.iter(|| surface_area(black_box(&vertices), &faces))
+    });
+    let many: Vec<[f32; 3]> = (0..64).flat_map(|_| vertices.iter().copied()).collect();
+    c.bench_function("surface_area_batched_64x13776", |b| {
+        b.iter(|| surface_area_batched(black_box(&many), &faces, 64).unwrap())
+    });
+    let mut normals = vec![[0.0; 3]; vertices.len()];
+    c.bench_function("vertex_normals_6890", |b| {
+        b.iter(|| vertex_normals(black_box(&vertices), &faces, &mut normals))
+    });
+}
+
+fn gather(c: &mut Criterion) {
+    let (rows, k, n) = (7000, 50, 6890);
+    let indices: Vec<i32> = uniform(rows * k, 3)
+        .iter()
+        .map(|x| (x * n as f32) as i32 % n as i32)
+        .collect();
+    let mut group = c.benchmark_group("gather_sum");
+    group.sample_size(20);
+    for batch in [8, 64] {
+        let shape = GatherShape {
+            batch,
+            rows,
+            k,
+            sources: n,
+        };
+        let weights = uniform(batch * rows * k, 4);
+        let sources: Vec<[f32; 3]> = uniform(batch * n * 3, 5)
+            .chunks(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let mut out = vec![[0.0f32; 3]; batch * rows];
+        group.bench_with_input(BenchmarkId::new("forward", batch), &batch, |b, _| {
+            b.iter(|| gather_sum(shape, &weights, &indices, &sources, &mut out).unwrap())
+        });
+        let grad_out: Vec<[f32; 3]> = vec![[1.0, 0.5, -0.25]; batch * rows];
+        let mut grad_weights = vec![0.0f32; weights.len()];
+        let mut grad_sources = vec![[0.0f32; 3]; sources.len()];
+        group.bench_with_input(BenchmarkId::new("backward", batch), &batch, |b, _| {
+            b.iter(|| {
+                gather_sum_backward(
+                    shape,
+                    &weights,
+                    &indices,
+                    &sources,
+                    &grad_out,
+                    &mut grad_weights,
+                    &mut grad_sources,
+                )
+                .unwrap()
+            })
+        });
+    }
+    group.finish();
+}
+
+fn graph(c: &mut Criterion) {
+    let (vertices, faces) = body_like(84, 82, 0);
+    c.bench_function("mesh_edges_13776", |b| {
+        b.iter(|| mesh_edges(black_box(&faces)))
+    });
+    let adjacency = Adjacency::new(&vertices, &faces);
+    c.bench_function("geodesic_distances_6890", |b| {
+        b.iter(|| geodesic_distances(&adjacency, black_box(&[0, 3000])).unwrap())
+    });
+    let anchors: Vec<i64> = (0..vertices.len() as i64).collect();
+    let mut group = c.benchmark_group("geodesic_knn");
+    group.sample_size(10);
+    group.bench_function("6890x50", |b| {
+        b.iter(|| geodesic_knn(&adjacency, black_box(&anchors), 50).unwrap())
+    });
+    group.finish();
+}
+
+fn io(c: &mut Criterion) {
+    // 548 x 548 rings x segments: 300,306 vertices, 600,608 faces.
+    let (vertices, faces) = body_like(548, 548, 0);
+    let mesh = MeshData {
+        vertices,
+        faces,
+        ..MeshData::default()
+    };
+    let text = write_obj(&mesh);
+    let mut group = c.benchmark_group("obj_300k");
+    group.sample_size(10);
+    group.bench_function("read", |b| {
+        b.iter(|| parse_obj(black_box(&text), "scan.obj").unwrap())
+    });
+    group.bench_function("write", |b| b.iter(|| write_obj(black_box(&mesh))));
+    group.finish();
+}
+
+criterion_group!(benches, closest, measures, gather, graph, io);
+criterion_main!(benches);

@@ -1,0 +1,22 @@
+//! The Rust core of `sizer`: mesh IO, closest points and signed distance over
+//! a BVH, mesh measures, gather-sum and mesh-graph geodesics.
+//!
+//! Everything here is plain Rust over slices so that `cargo test` and the
+//! Criterion benches build without Python; `py.rs` (feature `python`) is the
+//! one file that knows about numpy.
+
+pub mod bvh;
+pub mod error;
+pub mod gather;
+pub mod graph;
+pub mod io;
+pub mod measures;
+pub mod mesh;
+pub mod shapes;
+pub mod triangle;
+mod wide;
+
+#[cfg(feature = "python")]
+mod py;
+
+pub use error::{Error, Result};

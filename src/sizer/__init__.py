@@ -1,0 +1,53 @@
+"""sizer: size-sensitive 3D clothing (SIZER, ECCV 2020) on a fast Rust core.
+
+Public API, re-exported here:
+
+- `sizer.io`: `Mesh`, `load_mesh`, `save_mesh` (OBJ, PLY).
+- `sizer.geometry`: `MeshBVH`, `closest_points`, `signed_distances`,
+  `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
+  `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
+  `geodesic_knn`.
+"""
+
+from sizer import geometry, io
+from sizer._core import __version__
+from sizer.geometry import (
+    ClosestPoints,
+    GatherSum,
+    GeodesicNeighbours,
+    MeshBVH,
+    closest_points,
+    face_normals,
+    gather_sum,
+    geodesic_distances,
+    geodesic_knn,
+    mesh_edges,
+    signed_distances,
+    surface_area,
+    vertex_error,
+    vertex_normals,
+)
+from sizer.io import Mesh, load_mesh, save_mesh
+
+__all__ = [
+    "ClosestPoints",
+    "GatherSum",
+    "GeodesicNeighbours",
+    "Mesh",
+    "MeshBVH",
+    "__version__",
+    "closest_points",
+    "face_normals",
+    "gather_sum",
+    "geodesic_distances",
+    "geodesic_knn",
+    "geometry",
+    "io",
+    "load_mesh",
+    "mesh_edges",
+    "save_mesh",
+    "signed_distances",
+    "surface_area",
+    "vertex_error",
+    "vertex_normals",
+]

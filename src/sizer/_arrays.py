@@ -1,0 +1,106 @@
+"""Input checking shared by the public modules.
+
+Every public function converts its arguments here, once, at the entry:
+vertices become C-contiguous float32 (any real dtype is accepted; float64 is
+rounded to float32, the precision of the kernels), faces and index arrays
+become int32/int64 when every value fits (otherwise a ValueError), and a
+wrong shape raises a ValueError saying what was expected and what came.
+CPU torch tensors are accepted wherever arrays are.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import DTypeLike, NDArray
+
+
+def to_numpy(value: Any, name: str) -> NDArray[Any]:
+    """An ndarray view of `value` (arrays, sequences or CPU torch tensors)."""
+    if hasattr(value, "detach") and hasattr(value, "cpu"):
+        value = value.detach().cpu().numpy()
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name}: cannot be read as an array ({error})") from None
+    if array.dtype == object:
+        raise ValueError(f"{name}: expected a numeric array, got ragged or object data")
+    return array
+
+
+def _require_real(array: NDArray[Any], name: str) -> None:
+    if array.dtype.kind not in "fiu":
+        raise ValueError(f"{name}: expected real numbers, got dtype {array.dtype}")
+
+
+def float_array(
+    value: Any, name: str, shape: tuple[int | None, ...], dtype: DTypeLike = np.float32
+) -> NDArray[Any]:
+    """`value` as a C-contiguous float array of the given shape (None = any)."""
+    array = to_numpy(value, name)
+    _require_real(array, name)
+    check_shape(array, name, shape)
+    return np.ascontiguousarray(array, dtype=dtype)
+
+
+def points(value: Any, name: str, *, batched: bool | None = None) -> NDArray[np.float32]:
+    """Points `(N, 3)`, or `(B, N, 3)` when `batched`; either when None."""
+    array = to_numpy(value, name)
+    _require_real(array, name)
+    if batched is None:
+        if array.ndim not in (2, 3):
+            raise ValueError(f"{name}: expected shape (N, 3) or (B, N, 3), got {array.shape}")
+    else:
+        check_shape(array, name, (None, None, 3) if batched else (None, 3))
+    if array.shape[-1] != 3:
+        raise ValueError(f"{name}: expected 3 coordinates per row, got shape {array.shape}")
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
+def integer_array(
+    value: Any, name: str, shape: tuple[int | None, ...], dtype: type[np.integer[Any]] = np.int32
+) -> NDArray[Any]:
+    """`value` as C-contiguous integers of `dtype`; floats are accepted only
+    when every value is a whole number, and values must fit the type."""
+    array = to_numpy(value, name)
+    check_shape(array, name, shape)
+    if array.dtype.kind == "f":
+        if not np.all(np.isfinite(array)) or not np.all(np.mod(array, 1) == 0):
+            raise ValueError(f"{name}: expected integers, got non-integral floats")
+    elif array.dtype.kind not in "iu":
+        raise ValueError(f"{name}: expected integers, got dtype {array.dtype}")
+    if array.size:
+        info = np.iinfo(dtype)
+        low, high = array.min(), array.max()
+        if low < info.min or high > info.max:
+            raise ValueError(f"{name}: values {low}..{high} do not fit {np.dtype(dtype).name}")
+    return np.ascontiguousarray(array, dtype=dtype)
+
+
+def faces(value: Any, num_vertices: int, name: str = "faces") -> NDArray[np.int32]:
+    """Triangles `(F, 3)` as int32, every index in `[0, num_vertices)`."""
+    array = integer_array(value, name, (None, 3), dtype=np.int64)
+    if array.size:
+        low, high = int(array.min()), int(array.max())
+        if low < 0 or high >= num_vertices:
+            bad = int(np.argwhere((array < 0) | (array >= num_vertices))[0, 0])
+            raise ValueError(
+                f"{name}: row {bad} is {array[bad].tolist()}; expected indices in "
+                f"[0, {num_vertices}) for a mesh of {num_vertices} vertices"
+            )
+    return np.ascontiguousarray(array, dtype=np.int32)
+
+
+def check_shape(array: NDArray[Any], name: str, shape: tuple[int | None, ...]) -> None:
+    """Raise unless `array.shape` matches `shape` (None matches any size)."""
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
+    ):
+        expected = "(" + ", ".join("?" if s is None else str(s) for s in shape) + ")"
+        raise ValueError(f"{name}: expected shape {expected}, got {array.shape}")
+
+
+def require_nonempty(array: NDArray[Any], name: str, axis: int = -2) -> None:
+    if array.shape[axis] == 0:
+        raise ValueError(f"{name}: the mesh is empty")

@@ -1,0 +1,32 @@
+"""Geometry kernels on triangle meshes: closest points and signed distance,
+measures, gather-sum and mesh-graph geodesics. Batched forms take
+`(B, V, 3)` vertices sharing one `(F, 3)` face array."""
+
+from sizer.geometry.closest import ClosestPoints, MeshBVH, closest_points, signed_distances
+from sizer.geometry.gather import GatherSum, gather_sum, gather_sum_backward, torch_gather_sum
+from sizer.geometry.graph import GeodesicNeighbours, geodesic_distances, geodesic_knn, mesh_edges
+from sizer.geometry.measures import face_normals, surface_area, vertex_error, vertex_normals
+from sizer.geometry.shapes import body_like, points_near_surface, sample_surface, uv_sphere
+
+__all__ = [
+    "ClosestPoints",
+    "GatherSum",
+    "GeodesicNeighbours",
+    "MeshBVH",
+    "body_like",
+    "closest_points",
+    "face_normals",
+    "gather_sum",
+    "gather_sum_backward",
+    "geodesic_distances",
+    "geodesic_knn",
+    "mesh_edges",
+    "points_near_surface",
+    "sample_surface",
+    "signed_distances",
+    "surface_area",
+    "torch_gather_sum",
+    "uv_sphere",
+    "vertex_error",
+    "vertex_normals",
+]

@@ -1,0 +1,117 @@
+"""Reading and writing triangle meshes (OBJ; PLY ascii and binary).
+
+Vertex order and unreferenced vertices are kept exactly as in the file, so a
+registration's per-vertex correspondence survives a load. Polygons are
+fan-triangulated. Saving then loading gives bit-identical float32 vertices.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sizer import _arrays, _core
+
+__all__ = ["Mesh", "load_mesh", "save_mesh"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A triangle mesh as stored in a file.
+
+    Attributes:
+        vertices: (V, 3) float32, in file order.
+        faces: (F, 3) int32 vertex indices.
+        normals: (V, 3) float32 per-vertex normals, or None. OBJ normals are per
+            face corner; a vertex whose corners disagree gets their mean.
+        uvs: (T, 2) float32 texture coordinates, or None.
+        uv_faces: (F, 3) int32 index into `uvs` for each face corner (UV seams
+            give one vertex several coordinates), or None.
+    """
+
+    vertices: NDArray[np.float32]
+    faces: NDArray[np.int32]
+    normals: NDArray[np.float32] | None = None
+    uvs: NDArray[np.float32] | None = None
+    uv_faces: NDArray[np.int32] | None = None
+
+    def __post_init__(self) -> None:
+        vertices = _arrays.points(self.vertices, "vertices", batched=False)
+        object.__setattr__(self, "vertices", vertices)
+        object.__setattr__(self, "faces", _arrays.faces(self.faces, len(vertices)))
+        if self.normals is not None:
+            normals = _arrays.float_array(self.normals, "normals", (len(vertices), 3))
+            object.__setattr__(self, "normals", normals)
+        if (self.uvs is None) != (self.uv_faces is None):
+            raise ValueError("uvs and uv_faces must be given together")
+        if self.uvs is not None:
+            uvs = _arrays.float_array(self.uvs, "uvs", (None, 2))
+            uv_faces = _arrays.faces(self.uv_faces, len(uvs), name="uv_faces")
+            if len(uv_faces) != len(self.faces):
+                raise ValueError(
+                    f"uv_faces: expected one row per face ({len(self.faces)}), got {len(uv_faces)}"
+                )
+            object.__setattr__(self, "uvs", uvs)
+            object.__setattr__(self, "uv_faces", uv_faces)
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def num_faces(self) -> int:
+        return len(self.faces)
+
+
+def load_mesh(path: str | os.PathLike[str]) -> Mesh:
+    """Load an `.obj` or `.ply` file.
+
+    Raises:
+        FileNotFoundError: the file does not exist.
+        ValueError: the file is malformed (the message names the file and line)
+            or its suffix is neither `.obj` nor `.ply`.
+    """
+    vertices, faces, normals, uvs, uv_faces = _core.load_mesh(os.fspath(path))
+    return Mesh(vertices, faces, normals, uvs, uv_faces)
+
+
+def save_mesh(
+    path: str | os.PathLike[str],
+    mesh_or_vertices: Mesh | Any,
+    faces: Any | None = None,
+    *,
+    binary: bool = True,
+) -> None:
+    """Write a mesh as `.obj` or `.ply` (by suffix).
+
+    Call as `save_mesh(path, mesh)` or `save_mesh(path, vertices, faces)`.
+    `binary` selects binary little-endian PLY (default) or ascii; OBJ is
+    always text. PLY stores texture coordinates per vertex only, so a mesh
+    whose UVs have seams is written to PLY without them (with a warning).
+    The file is written under a temporary name and renamed into place.
+    """
+    if isinstance(mesh_or_vertices, Mesh):
+        if faces is not None:
+            raise ValueError("pass either a Mesh or vertices and faces, not both")
+        mesh = mesh_or_vertices
+    else:
+        if faces is None:
+            raise ValueError("save_mesh(path, vertices, faces): faces are missing")
+        mesh = Mesh(mesh_or_vertices, faces)
+    uvs, uv_faces = mesh.uvs, mesh.uv_faces
+    if (
+        uvs is not None
+        and os.fspath(path).lower().endswith(".ply")
+        and uv_faces is not None
+        and not (len(uvs) == mesh.num_vertices and np.array_equal(uv_faces, mesh.faces))
+    ):
+        logger.warning("%s: PLY has no per-corner texture coordinates; UVs not written", path)
+        uvs, uv_faces = None, None
+    _core.save_mesh(os.fspath(path), mesh.vertices, mesh.faces, mesh.normals, uvs, uv_faces, binary)

@@ -1,0 +1,208 @@
+"""Every documented bad input raises a clear ValueError (or FileNotFoundError),
+never a crash, a panic or NaN."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from sizer import geometry
+from sizer.geometry import MeshBVH, closest_points, gather_sum, geodesic_distances, geodesic_knn
+from sizer.io import Mesh, load_mesh, save_mesh
+
+Sphere = tuple[NDArray[np.float32], NDArray[np.int32]]
+EYE = np.eye(3, dtype=np.float32)
+TRIANGLE = np.array([[0, 1, 2]], np.int32)
+
+
+def test_wrong_vertex_shape(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match=r"vertices: expected shape \(\?, 3\), got \(\d+, 2\)"):
+        MeshBVH(vertices[:, :2], faces)
+
+
+def test_wrong_point_shape(sphere: Sphere) -> None:
+    with pytest.raises(ValueError, match="points"):
+        MeshBVH(*sphere).closest_points(np.zeros((4, 4)))
+
+
+def test_wrong_face_shape(sphere: Sphere) -> None:
+    vertices, _ = sphere
+    with pytest.raises(ValueError, match=r"faces: expected shape \(\?, 3\)"):
+        MeshBVH(vertices, np.zeros((2, 4), np.int32))
+
+
+def test_batch_sizes_must_agree(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match="2 meshes but points hold 3"):
+        closest_points(np.stack([vertices] * 2), faces, np.zeros((3, 5, 3)))
+
+
+def test_unconvertible_dtypes(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match="expected real numbers, got dtype complex"):
+        MeshBVH(vertices.astype(np.complex64), faces)
+    with pytest.raises(ValueError, match="faces: expected integers"):
+        MeshBVH(vertices, faces.astype(str))
+    with pytest.raises(ValueError, match="non-integral"):
+        MeshBVH(vertices, faces + 0.5)
+    with pytest.raises(ValueError, match=r"ragged|inhomogeneous"):
+        MeshBVH([[0, 0, 0], [1, 0]], faces)
+
+
+def test_integral_floats_and_int64_faces_are_accepted(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    assert MeshBVH(vertices, faces.astype(np.float64)).num_faces == len(faces)
+    assert MeshBVH(vertices, faces.astype(np.uint16)).num_faces == len(faces)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_vertices(sphere: Sphere, bad: float) -> None:
+    vertices, faces = sphere
+    vertices = vertices.copy()
+    vertices[7, 1] = bad
+    with pytest.raises(ValueError, match="vertices: row 7 has a non-finite coordinate"):
+        MeshBVH(vertices, faces)
+    with pytest.raises(ValueError, match="row 7"):
+        geometry.surface_area(vertices, faces)
+    with pytest.raises(ValueError, match="row 7"):
+        save_mesh(Path("unused.obj"), vertices, faces)
+
+
+def test_non_finite_points(sphere: Sphere) -> None:
+    points = np.zeros((3, 3), np.float32)
+    points[2, 0] = np.nan
+    with pytest.raises(ValueError, match="points: row 2"):
+        MeshBVH(*sphere).closest_points(points)
+    with pytest.raises(ValueError, match="points: row 2"):
+        MeshBVH(*sphere).signed_distances(points)
+
+
+@pytest.mark.parametrize("index", [-1, 10_000])
+def test_face_index_out_of_range(sphere: Sphere, index: int) -> None:
+    vertices, faces = sphere
+    faces = faces.copy()
+    faces[3, 2] = index
+    with pytest.raises(ValueError, match=r"faces: row 3 is \[.*\]; expected indices in \[0, \d+\)"):
+        MeshBVH(vertices, faces)
+    with pytest.raises(ValueError, match="faces: row 3"):
+        geometry.vertex_normals(vertices, faces)
+
+
+def test_empty_meshes(sphere: Sphere) -> None:
+    vertices, _ = sphere
+    with pytest.raises(ValueError, match="faces: the mesh is empty"):
+        MeshBVH(vertices, np.zeros((0, 3), np.int32))
+    with pytest.raises(ValueError, match="vertices: the mesh is empty"):
+        MeshBVH(np.zeros((0, 3)), np.zeros((0, 3), np.int32))
+    with pytest.raises(ValueError, match="empty"):
+        geometry.vertex_error(np.zeros((0, 3)), np.zeros((0, 3)))
+
+
+def test_k_larger_than_the_mesh(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match=r"k = 100000 is larger than the mesh \(\d+ vertices\)"):
+        geodesic_knn(vertices, faces, [0], 100_000)
+    with pytest.raises(ValueError, match="positive integer"):
+        geodesic_knn(vertices, faces, [0], 0)
+
+
+def test_k_larger_than_the_reachable_component() -> None:
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 5, 5]], np.float32)
+    with pytest.raises(ValueError, match="reaches only 3 vertices"):
+        geodesic_knn(vertices, [[0, 1, 2]], [0], 4)
+
+
+def test_vertex_ids_out_of_range(sphere: Sphere) -> None:
+    vertices, faces = sphere
+    with pytest.raises(ValueError, match="sources: vertex ids"):
+        geodesic_distances(vertices, faces, [len(vertices)])
+    with pytest.raises(ValueError, match="at least one"):
+        geodesic_distances(vertices, faces, [])
+
+
+def test_gather_sum_shape_and_index_errors() -> None:
+    weights = np.ones((2, 4, 3), np.float32)
+    sources = np.ones((2, 5, 3), np.float32)
+    with pytest.raises(ValueError, match=r"indices: values 0\.\.5 are not rows of sources"):
+        gather_sum(weights, np.array([[0, 1, 5]] * 4), sources)
+    with pytest.raises(ValueError, match=r"indices: expected shape \(4, 3\)"):
+        gather_sum(weights, np.zeros((4, 2), np.int64), sources)
+    with pytest.raises(ValueError, match=r"sources: expected shape \(2, \?, 3\)"):
+        gather_sum(weights, np.zeros((4, 3), np.int64), np.ones((3, 5, 3), np.float32))
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match=r"nothing\.obj"):
+        load_mesh(tmp_path / "nothing.obj")
+
+
+def test_unknown_suffix(tmp_path: Path) -> None:
+    (tmp_path / "mesh.stl").write_text("solid")
+    with pytest.raises(ValueError, match=r"unknown mesh format \"stl\"; expected .obj or .ply"):
+        load_mesh(tmp_path / "mesh.stl")
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "message"),
+    [
+        ("v 0 0 0\nv 1 0\n", 2, "a vertex needs 3 numbers, got 2"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 x\n", 5, "expected a vertex index"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", 4, "index 4 refers to element 4 of 3"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", 4, "a face needs 3 corners"),
+        ("v 0 0 0\nv 1 0 0\nf -3 1 2\n", 3, "index -3 refers to element 0 of 2"),
+        ("v 0 0 nan\n", 1, "non-finite"),
+        ("v 0 0 0\nf 0 1 1\n", 2, "index 0 is invalid: OBJ indices start at 1"),
+    ],
+)
+def test_malformed_obj_names_file_and_line(
+    tmp_path: Path, text: str, line: int, message: str
+) -> None:
+    path = tmp_path / "bad.obj"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=rf"bad\.obj:{line}: {message}"):
+        load_mesh(path)
+
+
+def test_obj_without_vertices(tmp_path: Path) -> None:
+    (tmp_path / "empty.obj").write_text("# nothing here\n")
+    with pytest.raises(ValueError, match=r"empty\.obj: no vertices"):
+        load_mesh(tmp_path / "empty.obj")
+
+
+XYZ_HEADER = (
+    b"ply\nformat FORMAT 1.0\nelement vertex 1\n"
+    b"property float x\nproperty float y\nproperty float z\nend_header\n"
+)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"plx\n", "not a PLY file"),
+        (b"ply\nformat binary_big_endian 1.0\nend_header\n", "unsupported PLY format"),
+        (b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n", "without 'end_header'"),
+        (XYZ_HEADER.replace(b"FORMAT", b"ascii") + b"1 2\n", "body ends early"),
+        (XYZ_HEADER.replace(b"FORMAT", b"binary_little_endian") + b"\x00\x00", "truncated"),
+    ],
+)
+def test_malformed_ply(tmp_path: Path, content: bytes, message: str) -> None:
+    path = tmp_path / "bad.ply"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=rf"bad\.ply.*{message}"):
+        load_mesh(path)
+
+
+def test_mesh_dataclass_checks_its_fields() -> None:
+    with pytest.raises(ValueError, match="uvs and uv_faces must be given together"):
+        Mesh(EYE, TRIANGLE, uvs=np.zeros((3, 2), np.float32))
+    with pytest.raises(ValueError, match=r"normals: expected shape \(3, 3\)"):
+        Mesh(EYE, TRIANGLE, normals=np.zeros((2, 3), np.float32))
+
+
+def test_write_to_missing_directory(tmp_path: Path) -> None:
+    with pytest.raises(OSError, match="missing"):
+        save_mesh(tmp_path / "missing" / "m.obj", np.eye(3), [[0, 1, 2]])
