@@ -9,8 +9,10 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use sizer::bvh::{MeshBvh, closest_points_batched};
 use sizer::gather::{GatherShape, gather_sum, gather_sum_backward};
 use sizer::graph::{Adjacency, geodesic_distances, geodesic_knn, mesh_edges};
-use sizer::io::{MeshData, parse_obj, write_obj};
-use sizer::measures::{surface_area, surface_area_batched, vertex_normals};
+use sizer::io::{MeshData, PlyFormat, parse_obj, parse_ply, write_obj, write_ply};
+use sizer::measures::{
+    face_normals, surface_area, surface_area_batched, vertex_error_batched, vertex_normals,
+};
 use sizer::shapes::body_like;
 
 /// Deterministic pseudo-random numbers in [0, 1).
@@ -82,6 +84,14 @@ fn measures(c: &mut Criterion) {
     let mut normals = vec![[0.0; 3]; vertices.len()];
     c.bench_function("vertex_normals_6890", |b| {
         b.iter(|| vertex_normals(black_box(&vertices), &faces, &mut normals))
+    });
+    let mut normals = vec![[0.0; 3]; faces.len()];
+    c.bench_function("face_normals_13776", |b| {
+        b.iter(|| face_normals(black_box(&vertices), &faces, &mut normals))
+    });
+    let shifted: Vec<[f32; 3]> = many.iter().map(|v| [v[0] + 0.01, v[1], v[2]]).collect();
+    c.bench_function("vertex_error_batched_64x6890", |b| {
+        b.iter(|| vertex_error_batched(black_box(&many), &shifted, 64).unwrap())
     });
 }
 
@@ -163,6 +173,16 @@ fn io(c: &mut Criterion) {
         b.iter(|| parse_obj(black_box(&text), "scan.obj").unwrap())
     });
     group.bench_function("write", |b| b.iter(|| write_obj(black_box(&mesh))));
+    group.finish();
+    let binary = write_ply(&mesh, PlyFormat::BinaryLittleEndian);
+    let mut group = c.benchmark_group("ply_300k");
+    group.sample_size(10);
+    group.bench_function("read_binary", |b| {
+        b.iter(|| parse_ply(black_box(&binary), "scan.ply").unwrap())
+    });
+    group.bench_function("write_binary", |b| {
+        b.iter(|| write_ply(black_box(&mesh), PlyFormat::BinaryLittleEndian))
+    });
     group.finish();
 }
 

@@ -246,7 +246,9 @@ impl GroupJob<'_, f32> {
         row_range: std::ops::Range<usize>,
         out: &SharedRows<f32>,
     ) {
-        use std::arch::x86_64::{__m128, _mm_fmadd_ps, _mm_set1_ps, _mm_setzero_ps};
+        use std::arch::x86_64::{
+            __m128, _mm_fmadd_ps, _mm_loadu_ps, _mm_set1_ps, _mm_setzero_ps, _mm_shuffle_ps,
+        };
         let GatherShape {
             rows,
             k,
@@ -264,7 +266,25 @@ impl GroupJob<'_, f32> {
                 &self.weights[start..start + k]
             });
             let mut acc: [__m128; G] = [_mm_setzero_ps(); G];
-            for (term, &j) in row_indices.iter().enumerate() {
+            // Four terms at a time: one load brings four weights, shuffles
+            // broadcast them, so loads (the bottleneck) drop to ~1.3 a term.
+            let blocks = k / 4;
+            for block in 0..blocks {
+                let j = &row_indices[4 * block..4 * block + 4];
+                for g in 0..G {
+                    // SAFETY: 4 * block + 4 <= k, the row's length.
+                    let w = unsafe { _mm_loadu_ps(row_weights[g].as_ptr().add(4 * block)) };
+                    // SAFETY: `check` proved every index is below n.
+                    let s = |lane: usize| unsafe {
+                        (*meshes[g].get_unchecked(j[lane] as usize)).into()
+                    };
+                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0x00>(w, w), s(0), acc[g]);
+                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0x55>(w, w), s(1), acc[g]);
+                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0xAA>(w, w), s(2), acc[g]);
+                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0xFF>(w, w), s(3), acc[g]);
+                }
+            }
+            for (term, &j) in row_indices.iter().enumerate().skip(4 * blocks) {
                 for g in 0..G {
                     // SAFETY: `check` proved 0 <= j < n, and term < k.
                     let (s, w) = unsafe {

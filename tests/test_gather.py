@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from sizer.geometry import gather_sum, gather_sum_backward, torch_gather_sum
+from sizer.geometry.gather import torch_ops_backward, torch_ops_forward
 
 
 def problem(
@@ -96,3 +97,35 @@ def test_backward_is_deterministic() -> None:
     for _ in range(3):
         again = gather_sum_backward(weights, indices, sources, grad_out)
         np.testing.assert_array_equal(again[1], first[1])
+
+
+def test_torch_ops_path_used_on_cuda_matches_the_kernels() -> None:
+    # The CUDA branch is plain torch ops; run those ops on CPU tensors here
+    # (no GPU needed) and compare with the Rust kernels.
+    weights, indices, sources = problem(3, 80, 6, n=25, seed=4)
+    grad_out = np.random.default_rng(5).normal(size=(3, 80, 3)).astype(np.float32)
+    w, s = torch.from_numpy(weights), torch.from_numpy(sources)
+    idx, g = torch.from_numpy(indices), torch.from_numpy(grad_out)
+    np.testing.assert_allclose(
+        torch_ops_forward(w, idx, s).numpy(),
+        gather_sum(weights, indices, sources),
+        rtol=1e-5,
+        atol=1e-5,
+    )
+    expected = gather_sum_backward(weights, indices, sources, grad_out)
+    for got, want in zip(torch_ops_backward(w, idx, s, g), expected, strict=True):
+        np.testing.assert_allclose(got.numpy(), want, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_tensors_use_torch_ops() -> None:
+    weights, indices, sources = problem(2, 50, 4, n=20, dtype=np.float64)
+    w = torch.tensor(weights, device="cuda", requires_grad=True)
+    s = torch.tensor(sources, device="cuda", requires_grad=True)
+    out = torch_gather_sum(w, torch.from_numpy(indices).cuda(), s)
+    np.testing.assert_allclose(
+        out.detach().cpu().numpy(), dense(weights, indices, sources), rtol=1e-10
+    )
+    assert torch.autograd.gradcheck(
+        lambda w, s: torch_gather_sum(w, torch.from_numpy(indices).cuda(), s), (w, s)
+    )

@@ -65,16 +65,28 @@ def gather_sum_backward(
     return _core.gather_sum_backward(w, idx, s, g)
 
 
-def _torch_gather_sum(
+def torch_ops_forward(
     weights: torch.Tensor, indices: torch.Tensor, sources: torch.Tensor
 ) -> torch.Tensor:
+    """Gather-sum in plain torch ops, for devices the Rust kernel cannot read."""
     gathered = sources[:, indices]  # (B, m, K, 3)
     return (weights.unsqueeze(-1) * gathered).sum(dim=2)
 
 
+def torch_ops_backward(
+    weights: torch.Tensor, indices: torch.Tensor, sources: torch.Tensor, grad_out: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """`(d weights, d sources)` of `torch_ops_forward`, scatter-adding into sources."""
+    batch, rows, k = weights.shape
+    grad_weights = (grad_out.unsqueeze(2) * sources[:, indices]).sum(-1)  # (B, m, K)
+    contributions = (weights.unsqueeze(-1) * grad_out.unsqueeze(2)).reshape(batch, rows * k, 3)
+    grad_sources = torch.zeros_like(sources).index_add_(1, indices.reshape(-1), contributions)
+    return grad_weights, grad_sources
+
+
 class GatherSum(torch.autograd.Function):
     """Autograd Function for `gather_sum`: the Rust kernels for CPU tensors
-    (float32 or float64), plain torch ops for CUDA tensors.
+    (float32 or float64), plain torch ops on other devices (CUDA).
 
     Use `GatherSum.apply(weights (B, m, K), indices (m, K), sources (B, n, 3))`.
     `indices` gets no gradient.
@@ -88,8 +100,8 @@ class GatherSum(torch.autograd.Function):
             raise ValueError(f"weights are {weights.dtype} but sources are {sources.dtype}")
         indices = indices.to(device=weights.device, dtype=torch.long)
         ctx.save_for_backward(weights, indices, sources)
-        if weights.is_cuda:
-            return _torch_gather_sum(weights, indices, sources)
+        if weights.device.type != "cpu":
+            return torch_ops_forward(weights, indices, sources)
         out = gather_sum(weights.detach().numpy(), indices.numpy(), sources.detach().numpy())
         return torch.from_numpy(out).to(weights.dtype)
 
@@ -98,15 +110,8 @@ class GatherSum(torch.autograd.Function):
         ctx: Any, grad_out: torch.Tensor
     ) -> tuple[torch.Tensor | None, None, torch.Tensor | None]:
         weights, indices, sources = ctx.saved_tensors
-        if weights.is_cuda:
-            batch, rows, k = weights.shape
-            grad_weights = (grad_out.unsqueeze(2) * sources[:, indices]).sum(-1)
-            contributions = (weights.unsqueeze(-1) * grad_out.unsqueeze(2)).reshape(
-                batch, rows * k, 3
-            )
-            grad_sources = torch.zeros_like(sources).index_add_(
-                1, indices.reshape(-1), contributions
-            )
+        if weights.device.type != "cpu":
+            grad_weights, grad_sources = torch_ops_backward(weights, indices, sources, grad_out)
         else:
             dw, ds = gather_sum_backward(
                 weights.detach().numpy(),
