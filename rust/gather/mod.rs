@@ -3,7 +3,10 @@
 //!
 //! `out[b, i] = Σ_k weights[b, i, k] · sources[b, indices[i, k]]`
 //!
-//! and its backward. Both stream `weights` once, which is what bounds them.
+//! and its backward. Both stream `weights` once; the forward is bound by
+//! loads (a weight and a source row per term), the backward by its scatter.
+
+mod fma;
 
 use std::ops::{Add, AddAssign, Mul};
 
@@ -16,22 +19,23 @@ use crate::error::{Error, Result};
 pub trait Real:
     Copy + Default + Send + Sync + Add<Output = Self> + Mul<Output = Self> + AddAssign
 {
-    /// A source row padded to four lanes, so one term of the forward sum is
-    /// one vector multiply and one add (SSE for f32).
+    /// A source row padded to four lanes, so one term of the portable
+    /// forward is one vector multiply and one add.
     type Quad: Copy + Send + Sync + Add<Output = Self::Quad> + Mul<Output = Self::Quad>;
     fn quad(row: &[Self; 3]) -> Self::Quad;
     fn splat(value: Self) -> Self::Quad;
     fn xyz(quad: Self::Quad) -> [Self; 3];
 
-    /// One forward task; f32 swaps in a fused multiply-add version on CPUs
-    /// that have it.
-    #[inline(always)]
-    fn forward_rows<const G: usize>(
-        job: &GroupJob<'_, Self>,
-        rows: std::ops::Range<usize>,
-        out: &SharedRows<Self>,
-    ) {
-        job.run::<G>(rows, out)
+    /// Run the forward pass on a CPU-specific path if there is one for this
+    /// type here; false leaves it to the portable loop.
+    fn try_fast_forward(
+        _shape: GatherShape,
+        _weights: &[Self],
+        _indices: &[i32],
+        _sources: &[[Self; 3]],
+        _out: &mut [[Self; 3]],
+    ) -> bool {
+        false
     }
 }
 
@@ -47,19 +51,14 @@ impl Real for f32 {
         quad.truncate().to_array()
     }
 
-    #[inline(always)]
-    fn forward_rows<const G: usize>(
-        job: &GroupJob<'_, f32>,
-        rows: std::ops::Range<usize>,
-        out: &SharedRows<f32>,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports FMA (checked just above).
-            unsafe { job.run_fma::<G>(rows, out) };
-            return;
-        }
-        job.run::<G>(rows, out)
+    fn try_fast_forward(
+        shape: GatherShape,
+        weights: &[f32],
+        indices: &[i32],
+        sources: &[[f32; 3]],
+        out: &mut [[f32; 3]],
+    ) -> bool {
+        fma::forward(shape, weights, indices, sources, out)
     }
 }
 
@@ -140,23 +139,19 @@ pub fn gather_sum<T: Real>(
     out: &mut [[T; 3]],
 ) -> Result<()> {
     shape.check(weights.len(), indices, sources.len())?;
-    let GatherShape { rows, k, .. } = shape;
-    if rows == 0 || k == 0 {
+    let GatherShape { batch, rows, k, .. } = shape;
+    if batch == 0 || rows == 0 || k == 0 {
         out.iter_mut().for_each(|row| *row = [T::default(); 3]);
         return Ok(());
     }
+    if T::try_fast_forward(shape, weights, indices, sources, out) {
+        return Ok(());
+    }
     // Source rows padded to four lanes make each term one vector multiply
-    // and add. Meshes are processed in groups of up to four that share each
-    // loaded index, and the group's accumulators are independent chains.
+    // and add.
     let padded: Vec<T::Quad> = sources.par_iter().map(T::quad).collect();
-    let groups = shape.batch.div_ceil(GROUP);
-    let blocks = rows.div_ceil(ROW_CHUNK);
     let target = SharedRows(out.as_mut_ptr());
-    (0..groups * blocks).into_par_iter().for_each(|task| {
-        let (group, block) = (task / blocks, task % blocks);
-        let first_mesh = group * GROUP;
-        let meshes = (shape.batch - first_mesh).min(GROUP);
-        let row_range = block * ROW_CHUNK..((block + 1) * ROW_CHUNK).min(rows);
+    for_each_task(shape, |first_mesh, meshes, row_range| {
         let job = GroupJob {
             shape,
             first_mesh,
@@ -164,28 +159,46 @@ pub fn gather_sum<T: Real>(
             indices,
             padded: &padded,
         };
-        let target = &target;
         match meshes {
-            4 => T::forward_rows::<4>(&job, row_range, target),
-            3 => T::forward_rows::<3>(&job, row_range, target),
-            2 => T::forward_rows::<2>(&job, row_range, target),
-            _ => T::forward_rows::<1>(&job, row_range, target),
+            4 => job.run::<4>(row_range, &target),
+            3 => job.run::<3>(row_range, &target),
+            2 => job.run::<2>(row_range, &target),
+            _ => job.run::<1>(row_range, &target),
         }
     });
     Ok(())
+}
+
+/// Split a forward pass into tasks of up to `GROUP` meshes (which share
+/// each loaded index, and whose accumulators are independent chains) by
+/// `ROW_CHUNK` output rows, and run them in parallel:
+/// `task(first_mesh, mesh_count, rows)`.
+fn for_each_task(shape: GatherShape, task: impl Fn(usize, usize, std::ops::Range<usize>) + Sync) {
+    let groups = shape.batch.div_ceil(GROUP);
+    let blocks = shape.rows.div_ceil(ROW_CHUNK);
+    (0..groups * blocks).into_par_iter().for_each(|index| {
+        let (group, block) = (index / blocks, index % blocks);
+        let first_mesh = group * GROUP;
+        let meshes = (shape.batch - first_mesh).min(GROUP);
+        task(
+            first_mesh,
+            meshes,
+            block * ROW_CHUNK..((block + 1) * ROW_CHUNK).min(shape.rows),
+        );
+    });
 }
 
 /// Meshes per forward task.
 const GROUP: usize = 4;
 
 /// The output buffer, written from several tasks at disjoint rows.
-pub struct SharedRows<T>(*mut [T; 3]);
+struct SharedRows<T>(*mut [T; 3]);
 // SAFETY: every (mesh, row) output is written by exactly one task (tasks
 // partition meshes into groups and rows into blocks), and the buffer outlives
 // the parallel loop that uses it.
 unsafe impl<T: Send> Sync for SharedRows<T> {}
 
-pub struct GroupJob<'a, T: Real> {
+struct GroupJob<'a, T: Real> {
     shape: GatherShape,
     first_mesh: usize,
     weights: &'a [T],
@@ -229,79 +242,6 @@ impl<T: Real> GroupJob<'_, T> {
             for (g, value) in acc.into_iter().enumerate() {
                 // SAFETY: see `SharedRows`; the index is below batch * rows.
                 unsafe { *out.0.add((self.first_mesh + g) * rows + i) = T::xyz(value) };
-            }
-        }
-    }
-}
-
-impl GroupJob<'_, f32> {
-    /// `run` with fused multiply-adds: one instruction per term instead of a
-    /// multiply and an add, which is what bounds this loop. The same loop as
-    /// `run`, written with intrinsics because the generic one cannot name
-    /// them outside an FMA-enabled function.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,fma")]
-    unsafe fn run_fma<const G: usize>(
-        &self,
-        row_range: std::ops::Range<usize>,
-        out: &SharedRows<f32>,
-    ) {
-        use std::arch::x86_64::{
-            __m128, _mm_fmadd_ps, _mm_loadu_ps, _mm_set1_ps, _mm_setzero_ps, _mm_shuffle_ps,
-        };
-        let GatherShape {
-            rows,
-            k,
-            sources: n,
-            ..
-        } = self.shape;
-        let meshes: [&[glam::Vec4]; G] = std::array::from_fn(|g| {
-            let b = self.first_mesh + g;
-            &self.padded[b * n..(b + 1) * n]
-        });
-        for i in row_range {
-            let row_indices = &self.indices[i * k..(i + 1) * k];
-            let row_weights: [&[f32]; G] = std::array::from_fn(|g| {
-                let start = ((self.first_mesh + g) * rows + i) * k;
-                &self.weights[start..start + k]
-            });
-            let mut acc: [__m128; G] = [_mm_setzero_ps(); G];
-            // Four terms at a time: one load brings four weights, shuffles
-            // broadcast them, so loads (the bottleneck) drop to ~1.3 a term.
-            let blocks = k / 4;
-            for block in 0..blocks {
-                let j = &row_indices[4 * block..4 * block + 4];
-                for g in 0..G {
-                    // SAFETY: 4 * block + 4 <= k, the row's length.
-                    let w = unsafe { _mm_loadu_ps(row_weights[g].as_ptr().add(4 * block)) };
-                    // SAFETY: `check` proved every index is below n.
-                    let s = |lane: usize| unsafe {
-                        (*meshes[g].get_unchecked(j[lane] as usize)).into()
-                    };
-                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0x00>(w, w), s(0), acc[g]);
-                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0x55>(w, w), s(1), acc[g]);
-                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0xAA>(w, w), s(2), acc[g]);
-                    acc[g] = _mm_fmadd_ps(_mm_shuffle_ps::<0xFF>(w, w), s(3), acc[g]);
-                }
-            }
-            for (term, &j) in row_indices.iter().enumerate().skip(4 * blocks) {
-                for g in 0..G {
-                    // SAFETY: `check` proved 0 <= j < n, and term < k.
-                    let (s, w) = unsafe {
-                        (
-                            *meshes[g].get_unchecked(j as usize),
-                            *row_weights[g].get_unchecked(term),
-                        )
-                    };
-                    acc[g] = _mm_fmadd_ps(_mm_set1_ps(w), s.into(), acc[g]);
-                }
-            }
-            for (g, value) in acc.into_iter().enumerate() {
-                // SAFETY: see `SharedRows`; the index is below batch * rows.
-                unsafe {
-                    *out.0.add((self.first_mesh + g) * rows + i) =
-                        glam::Vec4::from(value).truncate().to_array()
-                };
             }
         }
     }
