@@ -26,6 +26,9 @@ struct Chunk {
     /// Triangles, three corners each, each corner `[v, vt, vn]`.
     corners: Vec<[[i32; 3]; 3]>,
     relative: Vec<u32>,
+    /// Scratch for the face being parsed: each corner with a bit per
+    /// attribute that is relative.
+    polygon: Vec<([i32; 3], u8)>,
     every_face_has_uv: bool,
     every_face_has_normal: bool,
 }
@@ -48,9 +51,26 @@ fn is_space(byte: u8) -> bool {
     byte == b' ' || byte == b'\t' || byte == b'\r'
 }
 
-/// Tokens of one line, separated by spaces or tabs.
-fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
-    line.split(|&b| is_space(b)).filter(|t| !t.is_empty())
+/// Tokens of one line, separated by runs of spaces, tabs or a CR.
+struct Tokens<'a> {
+    rest: &'a [u8],
+}
+
+impl<'a> Iterator for Tokens<'a> {
+    type Item = &'a [u8];
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a [u8]> {
+        let start = self.rest.iter().position(|&b| !is_space(b))?;
+        let rest = &self.rest[start..];
+        let length = rest.iter().position(|&b| is_space(b)).unwrap_or(rest.len());
+        self.rest = &rest[length..];
+        Some(&rest[..length])
+    }
+}
+
+fn tokens(line: &[u8]) -> Tokens<'_> {
+    Tokens { rest: line }
 }
 
 fn parse_float(token: &[u8]) -> std::result::Result<f32, String> {
@@ -136,8 +156,8 @@ impl Chunk {
         rest: impl Iterator<Item = &'a [u8]>,
         totals: Option<Totals>,
     ) -> std::result::Result<(), String> {
-        // Each polygon corner with a bit per attribute that is relative.
-        let mut polygon: Vec<([i32; 3], u8)> = Vec::with_capacity(4);
+        let mut polygon = std::mem::take(&mut self.polygon);
+        polygon.clear();
         let mut has_uv = true;
         let mut has_normal = true;
         for token in rest {
@@ -188,6 +208,7 @@ impl Chunk {
             self.corners
                 .push([polygon[0].0, polygon[i].0, polygon[i + 1].0]);
         }
+        self.polygon = polygon;
         self.every_face_has_uv &= has_uv;
         self.every_face_has_normal &= has_normal;
         Ok(())

@@ -80,7 +80,10 @@ def integer_array(
 
 def faces(value: Any, num_vertices: int, name: str = "faces") -> NDArray[np.int32]:
     """Triangles `(F, 3)` as int32, every index in `[0, num_vertices)`."""
-    array = integer_array(value, name, (None, 3), dtype=np.int64)
+    array = to_numpy(value, name)
+    if array.dtype != np.int32:  # int32 input (the usual case) needs no copy
+        array = integer_array(array, name, (None, 3), dtype=np.int64)
+    check_shape(array, name, (None, 3))
     if array.size:
         low, high = int(array.min()), int(array.max())
         if low < 0 or high >= num_vertices:
