@@ -278,36 +278,55 @@ impl PyMeshBvh {
     }
 }
 
-/// Flat vertices, faces and points of a batched query, with the batch size
-/// and the vertex count per mesh.
-type BatchedInputs<'a> = (&'a [f32], &'a [i32], &'a [f32], usize, usize);
 type MeshArrays<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<i32>>);
 type Neighbours<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<f64>>);
 
-/// Shared front of the batched kernels: `(B, V, 3)` vertices, `(F, 3)`
-/// faces, `(B, P, 3)` points.
-fn batched_inputs<'a>(
-    vertices: &'a PyReadonlyArray3<'_, f32>,
-    faces: &'a PyReadonlyArray2<'_, i32>,
-    points: &'a PyReadonlyArray3<'_, f32>,
-) -> PyResult<BatchedInputs<'a>> {
-    let (vs, ps) = (vertices.shape(), points.shape());
-    require_columns(vs, 3, "vertices")?;
-    require_columns(faces.shape(), 3, "faces")?;
-    require_columns(ps, 3, "points")?;
-    if vs[0] != ps[0] {
-        return Err(PyValueError::new_err(format!(
-            "vertices hold {} meshes but points hold {} query sets",
-            vs[0], ps[0]
-        )));
+type MeshRows<'a> = (&'a [[f32; 3]], &'a [[u32; 3]]);
+type QueryRows<'a> = (&'a [[f32; 3]], &'a [[u32; 3]], &'a [[f32; 3]]);
+
+/// The flat buffers of a batched query: `(B, V, 3)` vertices, `(F, 3)`
+/// faces shared by the batch, `(B, P, 3)` points.
+struct BatchedQuery<'a> {
+    vertices: &'a [f32],
+    faces: &'a [i32],
+    points: &'a [f32],
+    batch: usize,
+    vertex_count: usize,
+}
+
+impl<'a> BatchedQuery<'a> {
+    fn new(
+        vertices: &'a PyReadonlyArray3<'_, f32>,
+        faces: &'a PyReadonlyArray2<'_, i32>,
+        points: &'a PyReadonlyArray3<'_, f32>,
+    ) -> PyResult<Self> {
+        let (vs, ps) = (vertices.shape(), points.shape());
+        require_columns(vs, 3, "vertices")?;
+        require_columns(faces.shape(), 3, "faces")?;
+        require_columns(ps, 3, "points")?;
+        if vs[0] != ps[0] {
+            return Err(PyValueError::new_err(format!(
+                "vertices hold {} meshes but points hold {} query sets",
+                vs[0], ps[0]
+            )));
+        }
+        Ok(BatchedQuery {
+            vertices: slice(vertices, "vertices")?,
+            faces: slice(faces, "faces")?,
+            points: slice(points, "points")?,
+            batch: vs[0],
+            vertex_count: vs[1],
+        })
     }
-    Ok((
-        slice(vertices, "vertices")?,
-        slice(faces, "faces")?,
-        slice(points, "points")?,
-        vs[0],
-        vs[1],
-    ))
+
+    /// Rows of vertices, faces and points, each checked (run without the GIL).
+    fn rows(&self) -> crate::Result<QueryRows<'a>> {
+        Ok((
+            mesh::points(self.vertices, "vertices")?,
+            mesh::triangles(self.faces, self.vertex_count)?,
+            mesh::points(self.points, "points")?,
+        ))
+    }
 }
 
 #[pyfunction]
@@ -317,15 +336,11 @@ fn closest_points_batched<'py>(
     faces: PyReadonlyArray2<'_, i32>,
     points: PyReadonlyArray3<'_, f32>,
 ) -> PyResult<ClosestTuple<'py, PyArray3<f32>>> {
-    let (v, f, p, batch, vertex_count) = batched_inputs(&vertices, &faces, &points)?;
+    let query = BatchedQuery::new(&vertices, &faces, &points)?;
+    let batch = query.batch;
     let result = run(py, || {
-        let faces = mesh::triangles(f, vertex_count)?;
-        bvh::closest_points_batched(
-            mesh::points(v, "vertices")?,
-            faces,
-            mesh::points(p, "points")?,
-            batch,
-        )
+        let (v, f, p) = query.rows()?;
+        bvh::closest_points_batched(v, f, p, batch)
     })?;
     let count = result.distances.len() / batch.max(1);
     Ok((
@@ -350,15 +365,11 @@ fn signed_distances_batched<'py>(
     faces: PyReadonlyArray2<'_, i32>,
     points: PyReadonlyArray3<'_, f32>,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let (v, f, p, batch, vertex_count) = batched_inputs(&vertices, &faces, &points)?;
+    let query = BatchedQuery::new(&vertices, &faces, &points)?;
+    let batch = query.batch;
     let result = run(py, || {
-        let faces = mesh::triangles(f, vertex_count)?;
-        bvh::signed_distances_batched(
-            mesh::points(v, "vertices")?,
-            faces,
-            mesh::points(p, "points")?,
-            batch,
-        )
+        let (v, f, p) = query.rows()?;
+        bvh::signed_distances_batched(v, f, p, batch)
     })?;
     let count = result.len() / batch.max(1);
     Ok(Array2::from_shape_vec((batch, count), result)
@@ -366,20 +377,38 @@ fn signed_distances_batched<'py>(
         .into_pyarray(py))
 }
 
-/// Vertices `(B, V, 3)` (a single mesh is passed as B = 1) and faces.
-fn mesh_inputs<'a>(
-    vertices: &'a PyReadonlyArray3<'_, f32>,
-    faces: &'a PyReadonlyArray2<'_, i32>,
-) -> PyResult<(&'a [f32], &'a [i32], usize, usize)> {
-    require_columns(vertices.shape(), 3, "vertices")?;
-    require_columns(faces.shape(), 3, "faces")?;
-    let shape = vertices.shape();
-    Ok((
-        slice(vertices, "vertices")?,
-        slice(faces, "faces")?,
-        shape[0],
-        shape[1],
-    ))
+/// A `(B, V, 3)` batch of vertices (a single mesh is passed as B = 1) and
+/// the faces they share.
+struct MeshBatch<'a> {
+    vertices: &'a [f32],
+    faces: &'a [i32],
+    batch: usize,
+    vertex_count: usize,
+}
+
+impl<'a> MeshBatch<'a> {
+    fn new(
+        vertices: &'a PyReadonlyArray3<'_, f32>,
+        faces: &'a PyReadonlyArray2<'_, i32>,
+    ) -> PyResult<Self> {
+        require_columns(vertices.shape(), 3, "vertices")?;
+        require_columns(faces.shape(), 3, "faces")?;
+        let shape = vertices.shape();
+        Ok(MeshBatch {
+            vertices: slice(vertices, "vertices")?,
+            faces: slice(faces, "faces")?,
+            batch: shape[0],
+            vertex_count: shape[1],
+        })
+    }
+
+    /// Checked vertex rows and faces (run without the GIL).
+    fn rows(&self) -> crate::Result<MeshRows<'a>> {
+        Ok((
+            mesh::points(self.vertices, "vertices")?,
+            mesh::triangles(self.faces, self.vertex_count)?,
+        ))
+    }
 }
 
 /// Surface area of each mesh in a `(B, V, 3)` batch, as `(B,)` float64.
@@ -389,10 +418,10 @@ fn surface_area<'py>(
     vertices: PyReadonlyArray3<'_, f32>,
     faces: PyReadonlyArray2<'_, i32>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (v, f, batch, vertex_count) = mesh_inputs(&vertices, &faces)?;
+    let meshes = MeshBatch::new(&vertices, &faces)?;
+    let batch = meshes.batch;
     let areas = run(py, || {
-        let faces = mesh::triangles(f, vertex_count)?;
-        let v = mesh::points(v, "vertices")?;
+        let (v, faces) = meshes.rows()?;
         if batch == 1 {
             Ok(vec![measures::surface_area(v, faces)])
         } else {
@@ -409,10 +438,10 @@ fn face_normals<'py>(
     vertices: PyReadonlyArray3<'_, f32>,
     faces: PyReadonlyArray2<'_, i32>,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
-    let (v, f, batch, vertex_count) = mesh_inputs(&vertices, &faces)?;
+    let meshes = MeshBatch::new(&vertices, &faces)?;
+    let batch = meshes.batch;
     let normals = run(py, || {
-        let faces = mesh::triangles(f, vertex_count)?;
-        let v = mesh::points(v, "vertices")?;
+        let (v, faces) = meshes.rows()?;
         if batch == 1 {
             let mut out = vec![[0.0; 3]; faces.len()];
             measures::face_normals(v, faces, &mut out);
@@ -431,10 +460,11 @@ fn vertex_normals<'py>(
     vertices: PyReadonlyArray3<'_, f32>,
     faces: PyReadonlyArray2<'_, i32>,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
-    let (v, f, batch, vertex_count) = mesh_inputs(&vertices, &faces)?;
+    let meshes = MeshBatch::new(&vertices, &faces)?;
+    let batch = meshes.batch;
     let normals = run(py, || {
-        let faces = mesh::triangles(f, vertex_count)?;
-        measures::vertex_normals_batched(mesh::points(v, "vertices")?, faces, batch)
+        let (v, faces) = meshes.rows()?;
+        measures::vertex_normals_batched(v, faces, batch)
     })?;
     Ok(batched_rows_to_py(py, normals.into_flattened(), batch, 3))
 }
