@@ -206,3 +206,25 @@ def test_mesh_dataclass_checks_its_fields() -> None:
 def test_write_to_missing_directory(tmp_path: Path) -> None:
     with pytest.raises(OSError, match="missing"):
         save_mesh(tmp_path / "missing" / "m.obj", np.eye(3), [[0, 1, 2]])
+
+
+def test_binary_ply_with_nan_vertex(tmp_path: Path) -> None:
+    body = np.array([[0, 0, 0], [np.nan, 0, 0]], "<f4").tobytes()
+    header = XYZ_HEADER.replace(b"FORMAT", b"binary_little_endian").replace(
+        b"vertex 1", b"vertex 2"
+    )
+    (tmp_path / "nan.ply").write_bytes(header + body)
+    with pytest.raises(ValueError, match="vertex 1 has a non-finite coordinate"):
+        load_mesh(tmp_path / "nan.ply")
+
+
+def test_binary_ply_with_negative_index(tmp_path: Path) -> None:
+    header = (
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        b"property float y\nproperty float z\nelement face 1\n"
+        b"property list uchar int vertex_indices\nend_header\n"
+    )
+    body = np.zeros((3, 3), "<f4").tobytes() + bytes([3]) + np.array([0, -1, 2], "<i4").tobytes()
+    (tmp_path / "neg.ply").write_bytes(header + body)
+    with pytest.raises(ValueError, match="bad vertex index -1"):
+        load_mesh(tmp_path / "neg.ply")

@@ -184,3 +184,45 @@ def test_save_accepts_vertices_and_faces_or_a_mesh(tmp_path: Path) -> None:
     for name in ("a.ply", "b.ply"):
         np.testing.assert_array_equal(load_mesh(tmp_path / name).vertices, vertices)
     assert not list(tmp_path.glob("*.tmp*")), "temporary files must be renamed away"
+
+
+def ply_bytes(header_lines: list[str], body: bytes) -> bytes:
+    header = "ply\nformat binary_little_endian 1.0\n" + "\n".join(header_lines) + "\nend_header\n"
+    return header.encode() + body
+
+
+XYZ = ["property float x", "property float y", "property float z"]
+TRIANGLE_XYZ = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], "<f4")
+
+
+@pytest.mark.parametrize(
+    ("face_header", "face_body"),
+    [
+        # The common layout (read in one pass), with uint indices and a quad.
+        (
+            ["element face 1", "property list uchar uint vertex_indices"],
+            bytes([4]) + np.array([0, 1, 3, 2], "<u4").tobytes(),
+        ),
+        # A face property after the list, and a ushort list: the general reader.
+        (
+            ["element face 1", "property list uchar ushort vertex_indices", "property uchar red"],
+            bytes([4]) + np.array([0, 1, 3, 2], "<u2").tobytes() + bytes([255]),
+        ),
+    ],
+)
+def test_binary_ply_face_layouts(tmp_path: Path, face_header: list[str], face_body: bytes) -> None:
+    content = ply_bytes(
+        ["element vertex 4", *XYZ, *face_header], TRIANGLE_XYZ.tobytes() + face_body
+    )
+    mesh = load_mesh(write(tmp_path / "f.ply", content))
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 3], [0, 3, 2]])
+    np.testing.assert_array_equal(mesh.vertices, TRIANGLE_XYZ)
+
+
+def test_binary_ply_vertex_with_a_list_property(tmp_path: Path) -> None:
+    rows = b"".join(
+        v.tobytes() + bytes([2]) + np.array([7, 8], "<i4").tobytes() for v in TRIANGLE_XYZ
+    )
+    header = ["element vertex 4", *XYZ, "property list uchar int tags"]
+    mesh = load_mesh(write(tmp_path / "l.ply", ply_bytes(header, rows)))
+    np.testing.assert_array_equal(mesh.vertices, TRIANGLE_XYZ)

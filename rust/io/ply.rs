@@ -369,36 +369,99 @@ fn read_vertices(
         (Some(a), Some(b)) => Some([a, b]),
         _ => None,
     };
-    let mut values = vec![0f64; element.properties.len()];
-    mesh.vertices.reserve(element.count);
     let mut normals = normal.map(|_| Vec::with_capacity(element.count));
     let mut coordinates = uv.map(|_| Vec::with_capacity(element.count));
-    for _ in 0..element.count {
-        for (value, property) in values.iter_mut().zip(&element.properties) {
-            *value = match property {
-                Property::Scalar { kind, .. } => cursor.next(*kind, name)?,
-                Property::List { count, item, .. } => {
-                    let line = cursor.line();
-                    let length = list_length(cursor.next(*count, name)?, name, line)?;
-                    for _ in 0..length {
-                        cursor.next(*item, name)?;
-                    }
-                    0.0
-                }
-            };
-        }
-        mesh.vertices
-            .push([values[x] as f32, values[y] as f32, values[z] as f32]);
+    mesh.vertices.reserve(element.count);
+    let mut keep = |values: &dyn Fn(usize) -> f32| {
+        mesh.vertices.push([values(x), values(y), values(z)]);
         if let (Some(out), Some([a, b, c])) = (normals.as_mut(), normal) {
-            out.push([values[a] as f32, values[b] as f32, values[c] as f32]);
+            out.push([values(a), values(b), values(c)]);
         }
         if let (Some(out), Some([a, b])) = (coordinates.as_mut(), uv) {
-            out.push([values[a] as f32, values[b] as f32]);
+            out.push([values(a), values(b)]);
         }
+    };
+    if let Some((rows, layout)) = fixed_binary_rows(element, cursor, name)? {
+        // Binary rows of scalars only: fixed stride, read in place.
+        for row in rows.chunks_exact(layout.stride) {
+            keep(&|p| layout.kinds[p].read(&row[layout.offsets[p]..]) as f32);
+        }
+    } else {
+        let mut values = vec![0f64; element.properties.len()];
+        for _ in 0..element.count {
+            for (value, property) in values.iter_mut().zip(&element.properties) {
+                *value = match property {
+                    Property::Scalar { kind, .. } => cursor.next(*kind, name)?,
+                    Property::List { count, item, .. } => {
+                        let line = cursor.line();
+                        let length = list_length(cursor.next(*count, name)?, name, line)?;
+                        for _ in 0..length {
+                            cursor.next(*item, name)?;
+                        }
+                        0.0
+                    }
+                };
+            }
+            keep(&|p| values[p] as f32);
+        }
+    }
+    if let Some(row) = mesh
+        .vertices
+        .iter()
+        .position(|v| !v.iter().all(|c| c.is_finite()))
+    {
+        return Err(parse_error(
+            name,
+            0,
+            format!("vertex {row} has a non-finite coordinate"),
+        ));
     }
     mesh.normals = normals;
     *uvs = coordinates;
     Ok(())
+}
+
+/// Byte layout of an element whose properties are all scalars.
+struct RowLayout {
+    stride: usize,
+    offsets: Vec<usize>,
+    kinds: Vec<Scalar>,
+}
+
+/// For a binary element of scalars only, the bytes of all its rows (the
+/// cursor moves past them) and their layout; `None` for ascii or lists.
+fn fixed_binary_rows<'a>(
+    element: &Element,
+    cursor: &mut Cursor<'a>,
+    name: &str,
+) -> Result<Option<(&'a [u8], RowLayout)>> {
+    let Cursor::Binary { bytes, offset } = cursor else {
+        return Ok(None);
+    };
+    let mut layout = RowLayout {
+        stride: 0,
+        offsets: Vec::new(),
+        kinds: Vec::new(),
+    };
+    for property in &element.properties {
+        let Property::Scalar { kind, .. } = property else {
+            return Ok(None);
+        };
+        layout.offsets.push(layout.stride);
+        layout.kinds.push(*kind);
+        layout.stride += kind.size();
+    }
+    let length = layout.stride * element.count;
+    if layout.stride == 0 || *offset + length > bytes.len() {
+        return Err(parse_error(
+            name,
+            0,
+            "binary body ends early (truncated file?)",
+        ));
+    }
+    let rows = &bytes[*offset..*offset + length];
+    *offset += length;
+    Ok(Some((rows, layout)))
 }
 
 fn read_faces(
@@ -416,6 +479,13 @@ fn read_faces(
         })
         .ok_or_else(|| parse_error(name, 0, "the face element has no vertex_indices list"))?;
     faces.reserve(element.count);
+    if let (Cursor::Binary { bytes, offset }, [Property::List { count, item, .. }]) =
+        (&mut *cursor, element.properties.as_slice())
+        && *count == Scalar::U8
+        && matches!(item, Scalar::I32 | Scalar::U32)
+    {
+        return read_binary_polygons(bytes, offset, element.count, name, faces);
+    }
     let mut polygon: Vec<u32> = Vec::with_capacity(4);
     for _ in 0..element.count {
         for (index, property) in element.properties.iter().enumerate() {
@@ -456,6 +526,53 @@ fn read_faces(
             }
         }
     }
+    Ok(())
+}
+
+/// The common binary face layout, `uchar n` then `n` little-endian 32-bit
+/// indices per face (and nothing else), read in one pass and fan-triangulated.
+fn read_binary_polygons(
+    bytes: &[u8],
+    offset: &mut usize,
+    count: usize,
+    name: &str,
+    faces: &mut Vec<[u32; 3]>,
+) -> Result<()> {
+    const WIDTH: usize = 4;
+    let truncated = || parse_error(name, 0, "binary body ends early (truncated file?)");
+    let mut at = *offset;
+    let mut polygon: Vec<u32> = Vec::with_capacity(4);
+    for face in 0..count {
+        let corners = *bytes.get(at).ok_or_else(truncated)? as usize;
+        at += 1;
+        let record = bytes.get(at..at + corners * WIDTH).ok_or_else(truncated)?;
+        at += corners * WIDTH;
+        if corners < 3 {
+            return Err(parse_error(
+                name,
+                0,
+                format!("face {face} needs 3 corners, got {corners}"),
+            ));
+        }
+        polygon.clear();
+        for index in record.chunks_exact(WIDTH) {
+            let value = i32::from_le_bytes([index[0], index[1], index[2], index[3]]);
+            // Both int and uint indices: anything at or above 2^31 is out of
+            // range for any mesh this reads, like a negative int.
+            if value < 0 {
+                return Err(parse_error(
+                    name,
+                    0,
+                    format!("face {face} has a bad vertex index {value}"),
+                ));
+            }
+            polygon.push(value as u32);
+        }
+        for i in 1..corners - 1 {
+            faces.push([polygon[0], polygon[i], polygon[i + 1]]);
+        }
+    }
+    *offset = at;
     Ok(())
 }
 
