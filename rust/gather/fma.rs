@@ -11,7 +11,7 @@
 // Elsewhere than x86-64 `forward` only says no; the rest goes unused.
 #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code, unused_imports))]
 
-use super::{GatherShape, SharedRows, for_each_task};
+use super::{GatherShape, SharedRows, for_each_task, with_group_size};
 use crate::mesh;
 
 /// Runs the forward pass and returns true, or returns false when this CPU
@@ -48,24 +48,11 @@ pub(super) fn forward(
             // SAFETY: the CPU has FMA (checked above); `mesh_rows` leaves at
             // least one float after every row; indices were range-checked.
             unsafe {
-                match meshes {
-                    4 => job.run::<4>(
-                        row_range,
-                        std::array::from_fn(|g| mesh_rows(first_mesh + g)),
-                        &target,
-                    ),
-                    3 => job.run::<3>(
-                        row_range,
-                        std::array::from_fn(|g| mesh_rows(first_mesh + g)),
-                        &target,
-                    ),
-                    2 => job.run::<2>(
-                        row_range,
-                        std::array::from_fn(|g| mesh_rows(first_mesh + g)),
-                        &target,
-                    ),
-                    _ => job.run::<1>(row_range, [mesh_rows(first_mesh)], &target),
-                }
+                with_group_size!(meshes, G => job.run::<G>(
+                    row_range,
+                    std::array::from_fn(|g| mesh_rows(first_mesh + g)),
+                    &target,
+                ))
             }
         });
         return true;
