@@ -2,8 +2,8 @@
 //! a BVH, mesh measures, gather-sum and mesh-graph geodesics.
 //!
 //! Everything here is plain Rust over slices so that `cargo test` and the
-//! Criterion benches build without Python; `py.rs` (feature `python`) is the
-//! one file that knows about numpy.
+//! Criterion benches build without Python; `py/` (feature `python`) is the
+//! one module that knows about numpy.
 
 pub mod bvh;
 pub mod error;
@@ -14,7 +14,6 @@ pub mod measures;
 pub mod mesh;
 pub mod shapes;
 pub mod triangle;
-mod wide;
 
 #[cfg(feature = "python")]
 mod py;

@@ -4,11 +4,14 @@
 //! written here over `Bvh2::nodes`: descend into the nearer child first and
 //! skip every node whose box is farther than the best hit so far.
 
+mod build;
+mod pseudo_normals;
+mod wide;
+
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use glam::{Vec3A, Vec4};
-use obvhs::BvhBuildParams;
+use glam::Vec3A;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::triangle::Triangle;
@@ -17,7 +20,9 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::mesh;
 use crate::triangle::{Feature, closest_point};
-use crate::wide::{Child, Leaf, WideBvh};
+use build::{LeafTriangle, SPLIT_BUILD_FACES, build_params, split_in_two};
+use pseudo_normals::PseudoNormals;
+use wide::{Child, Leaf, WideBvh};
 
 /// Queries per rayon task: large enough to amortise scheduling, small enough
 /// to balance two cores on a few thousand points.
@@ -48,43 +53,6 @@ impl ClosestPoints {
             distances: vec![0.0; count],
             face_ids: vec![0; count],
             barycentric: vec![[0.0; 3]; count],
-        }
-    }
-}
-
-/// Angle-weighted pseudo-normals (Bærentzen & Aanæs 2005): the sign of
-/// `(p - q) · n` is the inside/outside test for the closest point `q` whatever
-/// feature (face, edge or corner) `q` lies on, for a closed manifold mesh.
-struct PseudoNormals {
-    face: Vec<Vec3A>,
-    /// Indexed by `3 * face + edge`, edge `e` joining corners `e` and `e + 1`.
-    edge: Vec<Vec3A>,
-    vertex: Vec<Vec3A>,
-}
-
-/// One triangle as the traversal reads it: 64 bytes, one cache line.
-struct LeafTriangle {
-    corners: [Vec3A; 3],
-    /// Unit normal and, in `w`, how far the corners stray from the plane
-    /// through corner a with that normal (rounding; large for slivers whose
-    /// normal is noise), so `|(p - a) · n| - w` is a true lower bound on the
-    /// distance from `p` to the triangle.
-    plane: Vec4,
-}
-
-impl LeafTriangle {
-    fn new(a: Vec3A, b: Vec3A, c: Vec3A) -> Self {
-        let normal = (b - a).cross(c - a).normalize_or_zero();
-        let slack = if normal == Vec3A::ZERO {
-            f32::INFINITY
-        } else {
-            // Twice the measured stray, for the rounding of the bound itself.
-            2.0 * (b - a).dot(normal).abs().max((c - a).dot(normal).abs())
-                + 4.0 * f32::EPSILON * (b - a).length().max((c - a).length())
-        };
-        LeafTriangle {
-            corners: [a, b, c],
-            plane: normal.extend(slack),
         }
     }
 }
@@ -292,7 +260,7 @@ impl MeshBvh {
     pub fn signed_distances(&self, points: &[[f32; 3]]) -> Vec<f32> {
         let normals = self
             .pseudo_normals
-            .get_or_init(|| self.compute_pseudo_normals());
+            .get_or_init(|| pseudo_normals::compute(&self.vertices, &self.faces));
         self.hits(points)
             .iter()
             .zip(points)
@@ -311,91 +279,6 @@ impl MeshBvh {
                 }
             })
             .collect()
-    }
-
-    fn compute_pseudo_normals(&self) -> PseudoNormals {
-        let corner = |f: &[u32; 3], i: usize| self.vertices[f[i] as usize];
-        let face: Vec<Vec3A> = self
-            .faces
-            .iter()
-            .map(|f| {
-                (corner(f, 1) - corner(f, 0))
-                    .cross(corner(f, 2) - corner(f, 0))
-                    .normalize_or_zero()
-            })
-            .collect();
-        let mut vertex = vec![Vec3A::ZERO; self.vertices.len()];
-        for (f, n) in self.faces.iter().zip(&face) {
-            for i in 0..3 {
-                let here = corner(f, i);
-                let to_next = (corner(f, (i + 1) % 3) - here).normalize_or_zero();
-                let to_previous = (corner(f, (i + 2) % 3) - here).normalize_or_zero();
-                let angle = to_next.dot(to_previous).clamp(-1.0, 1.0).acos();
-                vertex[f[i] as usize] += *n * angle;
-            }
-        }
-        // Sum the normals of all faces that share an undirected edge by sorting
-        // (edge key, slot) pairs; a hash map would be slower at these sizes.
-        let mut keyed: Vec<(u64, u32)> = Vec::with_capacity(3 * self.faces.len());
-        for (fi, f) in self.faces.iter().enumerate() {
-            for e in 0..3 {
-                let (a, b) = (f[e], f[(e + 1) % 3]);
-                let key = ((a.min(b) as u64) << 32) | a.max(b) as u64;
-                keyed.push((key, (3 * fi + e) as u32));
-            }
-        }
-        keyed.sort_unstable();
-        let mut edge = vec![Vec3A::ZERO; 3 * self.faces.len()];
-        for group in keyed.chunk_by(|x, y| x.0 == y.0) {
-            let sum: Vec3A = group.iter().map(|&(_, slot)| face[slot as usize / 3]).sum();
-            for &(_, slot) in group {
-                edge[slot as usize] = sum;
-            }
-        }
-        PseudoNormals { face, edge, vertex }
-    }
-}
-
-/// From this many faces up, the BVH is built as two halves in parallel.
-const SPLIT_BUILD_FACES: usize = 4096;
-
-/// Face ids cut into two halves at the median face centroid along the axis
-/// where the centroids spread widest.
-fn split_in_two(faces: &[[u32; 3]], vertices: &[Vec3A]) -> Vec<Vec<u32>> {
-    let centroids: Vec<Vec3A> = faces
-        .iter()
-        .map(|f| vertices[f[0] as usize] + vertices[f[1] as usize] + vertices[f[2] as usize])
-        .collect();
-    let (low, high) = centroids.iter().fold(
-        (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY)),
-        |(low, high), &c| (low.min(c), high.max(c)),
-    );
-    let spread = high - low;
-    let axis = if spread.x >= spread.y && spread.x >= spread.z {
-        0
-    } else if spread.y >= spread.z {
-        1
-    } else {
-        2
-    };
-    let mut ids: Vec<u32> = (0..faces.len() as u32).collect();
-    let middle = ids.len() / 2;
-    ids.select_nth_unstable_by(middle, |&a, &b| {
-        centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
-    });
-    let upper = ids.split_off(middle);
-    vec![ids, upper]
-}
-
-/// Build settings, chosen by measurement (benches/kernels.rs) on body-sized
-/// meshes where one build serves a few thousand queries: the cheapest PLOC
-/// build with leaves of up to four triangles beat the slower, tighter presets
-/// on build plus query time, because the wide traversal forgives a looser tree.
-fn build_params() -> BvhBuildParams {
-    BvhBuildParams {
-        max_prims_per_leaf: 4,
-        collapse_traversal_cost: 1.0,
-        ..BvhBuildParams::fastest_build()
     }
 }
 
