@@ -1,4 +1,4 @@
-# Hand-written stub for the Rust extension (rust/py.rs), checked against the
+# Hand-written stub for the Rust extension (rust/py/), checked against the
 # compiled module by `python -m mypy.stubtest sizer._core`.
 
 from typing import final
