@@ -3,13 +3,14 @@
 Public API, re-exported here:
 
 - `sizer.io`: `Mesh`, `load_mesh`, `save_mesh` (OBJ, PLY).
+- `sizer.body`: `BodyModel`, `load` (SMPL `.pkl` / `.npz` files).
 - `sizer.geometry`: `MeshBVH`, `closest_points`, `signed_distances`,
   `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
   `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
   `geodesic_knn`.
 """
 
-from sizer import geometry, io
+from sizer import body, geometry, io
 from sizer._core import __version__
 from sizer.geometry import (
     ClosestPoints,
@@ -36,6 +37,7 @@ __all__ = [
     "Mesh",
     "MeshBVH",
     "__version__",
+    "body",
     "closest_points",
     "face_normals",
     "gather_sum",
