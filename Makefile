@@ -42,7 +42,7 @@ lint: $(DEPS_STAMP)
 
 test: build lint
 	cargo test --release
-	$(VENV)/bin/mypy src/sizer tests benches
+	$(VENV)/bin/mypy src/sizer tests benches training
 	$(PY) -m mypy.stubtest sizer._core
 	$(PY) -m pytest
 

@@ -1,7 +1,9 @@
 """Body models: eqs. 1-2 of the paper as pure functions (`lbs`), a
 `BodyModel` module over them, and loaders for model files.
 
-`load(path)` reads an official SMPL `.pkl` or an `.npz` with the same keys.
+`load("default")` gives the embedded model derived from Anny (free, no
+download); `load(path)` reads an official SMPL `.pkl` or an `.npz` with the
+same keys.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import os
 
 from sizer.body.data import REGIONS, SMPL_JOINT_NAMES, BodyModelData, regions_from_weights
+from sizer.body.default import load_default
 from sizer.body.model import BodyModel, BodyOutput
 from sizer.body.smpl_files import load_smpl
 
@@ -19,20 +22,23 @@ __all__ = [
     "BodyModelData",
     "BodyOutput",
     "load",
+    "load_default",
     "load_smpl",
     "regions_from_weights",
 ]
 
 
-def load(path: str | os.PathLike[str], dtype: str = "float32") -> BodyModel:
-    """A `BodyModel` from a model file (`.pkl` or `.npz`, SMPL layout).
+def load(path: str | os.PathLike[str] = "default", dtype: str = "float32") -> BodyModel:
+    """A `BodyModel`: `"default"` (the embedded model) or a model file
+    (`.pkl` or `.npz`, SMPL layout).
 
     Args:
-        path: the file; nothing is downloaded.
+        path: "default" or a file; nothing is downloaded.
         dtype: "float32" or "float64".
     """
     if dtype not in ("float32", "float64"):
         raise ValueError(f"dtype: expected 'float32' or 'float64', got {dtype!r}")
     import torch
 
-    return BodyModel(load_smpl(path), dtype=getattr(torch, dtype))
+    data = load_default() if str(path) == "default" else load_smpl(path)
+    return BodyModel(data, dtype=getattr(torch, dtype))
