@@ -42,7 +42,7 @@ lint: $(DEPS_STAMP)
 
 test: build lint
 	cargo test --release
-	$(VENV)/bin/mypy src/sizer tests benches training
+	$(VENV)/bin/mypy src/sizer tests benches training docs
 	$(PY) -m mypy.stubtest sizer._core
 	$(PY) -m pytest
 

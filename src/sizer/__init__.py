@@ -3,14 +3,16 @@
 Public API, re-exported here:
 
 - `sizer.io`: `Mesh`, `load_mesh`, `save_mesh` (OBJ, PLY).
-- `sizer.body`: `BodyModel`, `load` (SMPL `.pkl` / `.npz` files).
+- `sizer.body`: `BodyModel`, `load` (the embedded default, SMPL files).
+- `sizer.garments`: `GARMENT_CLASSES`, `template`, `garment_vertices`.
+- `sizer.viz`: headless PNG renders.
 - `sizer.geometry`: `MeshBVH`, `closest_points`, `signed_distances`,
   `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
   `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
   `geodesic_knn`.
 """
 
-from sizer import body, geometry, io
+from sizer import body, garments, geometry, io, viz
 from sizer._core import __version__
 from sizer.geometry import (
     ClosestPoints,
@@ -40,6 +42,7 @@ __all__ = [
     "body",
     "closest_points",
     "face_normals",
+    "garments",
     "gather_sum",
     "geodesic_distances",
     "geodesic_knn",
@@ -52,4 +55,5 @@ __all__ = [
     "surface_area",
     "vertex_error",
     "vertex_normals",
+    "viz",
 ]

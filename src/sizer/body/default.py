@@ -11,6 +11,7 @@ from __future__ import annotations
 from importlib import resources
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sizer.body.data import BodyModelData
 
@@ -30,10 +31,16 @@ def load_default() -> BodyModelData:
             shapedirs=archive["shapedirs"].astype(np.float64),
             posedirs=None,
             joint_regressor=archive["J_regressor"].astype(np.float64),
-            weights=archive["weights"].astype(np.float64),
+            # Stored as float32; rows renormalised so skinning is exact at rest.
+            weights=_normalised(archive["weights"].astype(np.float64)),
             parents=archive["parents"].astype(np.int64),
             joint_names=tuple(str(name) for name in archive["joint_names"]),
             region_labels=archive["region_labels"].astype(np.int8),
             betas_mean=archive["betas_mean"].astype(np.float64),
             betas_cov=archive["betas_cov"].astype(np.float64),
         )
+
+
+def _normalised(weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    normalised: NDArray[np.float64] = weights / weights.sum(axis=1, keepdims=True)
+    return normalised

@@ -1,0 +1,17 @@
+"""SMPL+G garments: the paper's ten classes as templates cut from the body
+surface (the skirt as its own mesh), and the garment function of eq. 3."""
+
+from sizer.garments.classes import GARMENT_CLASSES, GarmentSpec, spec
+from sizer.garments.garment import garment_vertices
+from sizer.garments.template import EDGE_LENGTH, NEIGHBOURHOOD, GarmentTemplate, template
+
+__all__ = [
+    "EDGE_LENGTH",
+    "GARMENT_CLASSES",
+    "NEIGHBOURHOOD",
+    "GarmentSpec",
+    "GarmentTemplate",
+    "garment_vertices",
+    "spec",
+    "template",
+]
