@@ -1,0 +1,159 @@
+"""Torch datasets over a directory in the sizer dataset format."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from sizer.data.store import SIZES, SPLITS, Manifest, SampleEntry, read_manifest, read_sample
+from sizer.garments import GARMENT_CLASSES
+
+__all__ = ["SizePairs", "SizerDataset"]
+
+
+def _check_filters(split: str | None, garment_class: str | None, size: str | None) -> None:
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"split: expected one of {SPLITS}, got {split!r}")
+    if garment_class is not None and garment_class not in GARMENT_CLASSES:
+        raise ValueError(
+            f"garment_class: expected one of {list(GARMENT_CLASSES)}, got {garment_class!r}"
+        )
+    if size is not None and size not in SIZES:
+        raise ValueError(f"size: expected one of {SIZES}, got {size!r}")
+
+
+class _Samples:
+    """Reads samples, verifying each file's checksum the first time."""
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        self.root = Path(root)
+        self.manifest: Manifest = read_manifest(self.root)
+        self._verified: set[str] = set()
+
+    def arrays(self, entry: SampleEntry) -> dict[str, np.ndarray]:
+        verify = entry.file not in self._verified
+        arrays = read_sample(self.root, entry, verify=verify)
+        self._verified.add(entry.file)
+        return arrays
+
+
+def _tensor(array: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.array(array, dtype=np.float32))
+
+
+class SizerDataset(Dataset[dict[str, Any]]):
+    """Samples of a sizer dataset, optionally filtered.
+
+    Args:
+        root: the dataset directory.
+        split: "train" or "test" (None: both).
+        garment_class: keep samples wearing this class.
+        size: keep samples whose `garment_class` garment (or, without a
+            class, any garment) has this size.
+
+    Each item is a dict: `registration (V, 3)`, `body (V, 3)`, `betas (S,)`,
+    `pose (J, 3)`, `trans (3,)` (float32 tensors), `garments` (class →
+    `(m_g, 3)` tensor), `garment_classes` (list), `sizes` (class → "S" ...
+    "XL"), `subject` (str), and `scan` (`(vertices, faces)`) when present.
+    Files are read when an item is asked for; a missing, truncated or
+    altered file raises ValueError naming it.
+    """
+
+    def __init__(
+        self,
+        root: str | os.PathLike[str],
+        split: str | None = None,
+        garment_class: str | None = None,
+        size: str | None = None,
+    ) -> None:
+        _check_filters(split, garment_class, size)
+        self._samples = _Samples(root)
+        self.entries = [
+            entry
+            for entry in self._samples.manifest.samples
+            if (split is None or entry.split == split)
+            and (garment_class is None or garment_class in entry.garments)
+            and (
+                size is None
+                or (
+                    entry.garments.get(garment_class) == size
+                    if garment_class
+                    else size in entry.garments.values()
+                )
+            )
+        ]
+
+    @property
+    def manifest(self) -> Manifest:
+        return self._samples.manifest
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        entry = self.entries[index]
+        arrays = self._samples.arrays(entry)
+        item: dict[str, Any] = {
+            key: _tensor(arrays[key]) for key in ("registration", "body", "betas", "pose", "trans")
+        }
+        item["garments"] = {name: _tensor(arrays[f"garment/{name}"]) for name in entry.garments}
+        item["garment_classes"] = list(entry.garments)
+        item["sizes"] = dict(entry.garments)
+        item["subject"] = entry.subject
+        if "scan/vertices" in arrays:
+            item["scan"] = (
+                _tensor(arrays["scan/vertices"]),
+                torch.from_numpy(np.array(arrays["scan/faces"])),
+            )
+        return item
+
+
+class SizePairs(Dataset[dict[str, Any]]):
+    """SizerNet's view: the same subject in the same garment class at two
+    different sizes, every ordered (size_in, size_out) pair.
+
+    Each item: `garment_in`, `garment_out` (`(m_g, 3)`), `size_in`,
+    `size_out` (indices into ("S", "M", "L", "XL")), `betas`, `pose`,
+    `trans` (of the `size_in` sample), `subject`.
+    """
+
+    def __init__(
+        self, root: str | os.PathLike[str], garment_class: str, split: str | None = None
+    ) -> None:
+        _check_filters(split, garment_class, None)
+        self.garment_class = garment_class
+        self._samples = _Samples(root)
+        by_subject: dict[str, list[SampleEntry]] = {}
+        for entry in self._samples.manifest.samples:
+            if garment_class in entry.garments and (split is None or entry.split == split):
+                by_subject.setdefault(entry.subject, []).append(entry)
+        self.pairs = [
+            (first, second)
+            for subject in sorted(by_subject)
+            for first, second in itertools.permutations(by_subject[subject], 2)
+            if first.garments[garment_class] != second.garments[garment_class]
+        ]
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        first, second = self.pairs[index]
+        source, target = self._samples.arrays(first), self._samples.arrays(second)
+        key = f"garment/{self.garment_class}"
+        return {
+            "garment_in": _tensor(source[key]),
+            "garment_out": _tensor(target[key]),
+            "size_in": SIZES.index(first.garments[self.garment_class]),
+            "size_out": SIZES.index(second.garments[self.garment_class]),
+            "betas": _tensor(source["betas"]),
+            "pose": _tensor(source["pose"]),
+            "trans": _tensor(source["trans"]),
+            "subject": first.subject,
+        }

@@ -1,0 +1,197 @@
+"""The on-disk dataset format: one `.npz` per sample and a manifest.
+
+```
+DIR/
+  manifest.json         {"format": "sizer-dataset", "version": 1,
+                         "body_model": ..., "generator": {...},
+                         "samples": [{"id", "subject", "garments": {class: size},
+                                      "split", "file", "sha256", "seed"}, ...]}
+  samples/<id>.npz      uncompressed; arrays read lazily by key:
+      registration (V, 3)   M(β, θ, D): the clothed single-mesh registration
+      body (V, 3)           the body under the clothing (with personal detail)
+      betas (S,), pose (J, 3), trans (3,)
+      garment/<class> (m_g, 3)  each garment in its template's topology
+      scan/vertices (N, 3), scan/faces (F, 3)   optional scan-like mesh
+      meta                  the sample's manifest entry as JSON
+```
+
+Samples are written under a temporary name and renamed, so a killed run
+never leaves half a file; the manifest is rebuilt from the sample files
+(with their checksums) whenever a generation pass ends.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "FORMAT",
+    "SIZES",
+    "VERSION",
+    "Manifest",
+    "SampleEntry",
+    "read_manifest",
+    "read_sample",
+    "sha256",
+    "write_manifest",
+    "write_sample",
+]
+
+FORMAT = "sizer-dataset"
+VERSION = 1
+SIZES = ("S", "M", "L", "XL")
+SPLITS = ("train", "test")
+
+
+@dataclass(frozen=True)
+class SampleEntry:
+    """One sample in the manifest."""
+
+    id: str
+    subject: str
+    garments: dict[str, str]
+    split: str
+    file: str
+    seed: int
+    sha256: str = ""
+
+    def __post_init__(self) -> None:
+        for name, size in self.garments.items():
+            if size not in SIZES:
+                raise ValueError(f"sample {self.id}: size {size!r} of {name} is not one of {SIZES}")
+        if self.split not in SPLITS:
+            raise ValueError(f"sample {self.id}: split {self.split!r} is not one of {SPLITS}")
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """Attributes:
+    body_model: identifies the body model the samples were made with.
+    generator: the generator's settings (version, preset, seed, ...).
+    samples: every sample, in id order.
+    """
+
+    body_model: str
+    generator: dict[str, Any]
+    samples: list[SampleEntry] = field(default_factory=list)
+
+
+def sha256(path: str | os.PathLike[str]) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _atomic_replace(path: Path, write: Any) -> None:
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(temporary)
+        os.replace(temporary, path)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def write_sample(
+    root: str | os.PathLike[str],
+    entry: SampleEntry,
+    arrays: dict[str, NDArray[Any]],
+) -> Path:
+    """Write one sample file atomically; returns its path. `arrays` holds
+    `registration`, `body`, `betas`, `pose`, `trans`, `garment/<class>` for
+    each of `entry.garments`, and optionally `scan/vertices`, `scan/faces`."""
+    missing = [
+        key for key in ("registration", "body", "betas", "pose", "trans") if key not in arrays
+    ]
+    missing += [f"garment/{name}" for name in entry.garments if f"garment/{name}" not in arrays]
+    if missing:
+        raise ValueError(f"sample {entry.id}: missing arrays {missing}")
+    path = Path(root) / entry.file
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = json.dumps({k: v for k, v in entry.__dict__.items() if k != "sha256"})
+
+    payload: dict[str, Any] = {"meta": np.array(meta), **arrays}
+
+    def write(temporary: Path) -> None:
+        with open(temporary, "wb") as handle:
+            np.savez(handle, **payload)
+
+    _atomic_replace(path, write)
+    return path
+
+
+def read_sample(
+    root: str | os.PathLike[str], entry: SampleEntry, verify: bool = True
+) -> dict[str, NDArray[Any]]:
+    """The arrays of one sample (loaded lazily by key from the `.npz`).
+
+    Raises:
+        ValueError: the file is missing, truncated or does not match its
+            manifest checksum (the message names the file).
+    """
+    path = Path(root) / entry.file
+    if not path.is_file():
+        raise ValueError(f"{path}: sample file missing (listed in the manifest)")
+    if verify and entry.sha256 and sha256(path) != entry.sha256:
+        raise ValueError(f"{path}: checksum mismatch (corrupt or truncated sample file)")
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as error:
+        raise ValueError(f"{path}: unreadable sample file ({error})") from None
+    return dict(archive.items())
+
+
+def write_manifest(
+    root: str | os.PathLike[str],
+    body_model: str,
+    generator: dict[str, Any],
+    entries: list[SampleEntry],
+) -> Manifest:
+    """Checksum every sample file and write `manifest.json` atomically."""
+    root = Path(root)
+    done = []
+    for entry in sorted(entries, key=lambda e: e.id):
+        path = root / entry.file
+        if path.is_file():
+            done.append(SampleEntry(**{**entry.__dict__, "sha256": sha256(path)}))
+    manifest = Manifest(body_model, generator, done)
+    content = {
+        "format": FORMAT,
+        "version": VERSION,
+        "body_model": body_model,
+        "generator": generator,
+        "samples": [entry.__dict__ for entry in done],
+    }
+    _atomic_replace(root / "manifest.json", lambda p: p.write_text(json.dumps(content, indent=1)))
+    return manifest
+
+
+def read_manifest(root: str | os.PathLike[str]) -> Manifest:
+    """Read `DIR/manifest.json` (ValueError naming the problem if absent or
+    malformed)."""
+    path = Path(root) / "manifest.json"
+    if not path.is_file():
+        raise ValueError(
+            f"{path}: no manifest (not a sizer dataset, or its generation never finished a pass)"
+        )
+    try:
+        content = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: malformed manifest ({error})") from None
+    if content.get("format") != FORMAT or content.get("version") != VERSION:
+        raise ValueError(f"{path}: not a {FORMAT} v{VERSION} manifest")
+    try:
+        samples = [SampleEntry(**sample) for sample in content["samples"]]
+        return Manifest(content["body_model"], content["generator"], samples)
+    except (KeyError, TypeError) as error:
+        raise ValueError(f"{path}: malformed manifest ({error})") from None
