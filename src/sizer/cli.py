@@ -24,6 +24,34 @@ def _showcase(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shard(text: str) -> tuple[int, int]:
+    try:
+        index, count = (int(part) for part in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected i/n, got {text!r}") from None
+    if not 0 <= index < count:
+        raise argparse.ArgumentTypeError(f"expected 0 <= i < n, got {text!r}")
+    return index, count
+
+
+def _synth(args: argparse.Namespace) -> int:
+    from sizer.data import synthesize
+
+    manifest = synthesize(args.out, args.preset, args.seed, args.workers, args.shard)
+    print(f"{len(manifest.samples)} samples in {args.out / 'manifest.json'}")
+    return 0
+
+
+def _card(args: argparse.Namespace) -> int:
+    from sizer.data import data_card
+
+    text = data_card(args.dir).to_markdown()
+    if args.out is not None:
+        args.out.write_text(text)
+    print(text, end="")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sizer",
@@ -45,6 +73,34 @@ def build_parser() -> argparse.ArgumentParser:
     showcase.add_argument("--queries", type=int, default=7000, help="query points (default 7000)")
     showcase.add_argument("--repeats", type=int, default=5, help="timing repeats (default 5)")
     showcase.set_defaults(run=_showcase)
+
+    data = commands.add_parser("data", help="datasets", description="Make and inspect datasets.")
+    data_commands = data.add_subparsers(dest="data_command", required=True, metavar="COMMAND")
+    synth = data_commands.add_parser(
+        "synth",
+        help="drape a synthetic SIZER-style dataset (needs the sim extra)",
+        description="Drape graded garments on sampled subjects with newton's cloth solver and "
+        "write samples and a manifest to OUT. Deterministic from --seed; reruns resume; "
+        "--shard i/n splits the work between runs.",
+    )
+    synth.add_argument("--preset", default="tiny", help="tiny (minutes) or full (hours)")
+    synth.add_argument("--out", type=Path, required=True, help="dataset directory")
+    synth.add_argument("--seed", type=int, default=0)
+    synth.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    synth.add_argument(
+        "--shard", type=_shard, default=(0, 1), help="make shard i of n (default 0/1)"
+    )
+    synth.set_defaults(run=_synth)
+    card = data_commands.add_parser(
+        "card",
+        help="summarise a dataset as a Markdown data card",
+        description="Read every sample of the dataset in DIR (checking checksums) and print "
+        "counts per class and size, area change per size step, mean gap per size, "
+        "penetration, stretch and generation time.",
+    )
+    card.add_argument("dir", type=Path, help="dataset directory")
+    card.add_argument("--out", type=Path, help="also write the card to this file")
+    card.set_defaults(run=_card)
     return parser
 
 

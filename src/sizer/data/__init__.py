@@ -1,6 +1,7 @@
 """Data: the released SIZER files, our own dataset format, and torch
 datasets over it."""
 
+from sizer.data.card import DataCard, data_card
 from sizer.data.dataset import SizePairs, SizerDataset
 from sizer.data.sizer_files import (
     ParserArrays,
@@ -20,9 +21,11 @@ from sizer.data.store import (
     write_manifest,
     write_sample,
 )
+from sizer.data.synth import synthesize
 
 __all__ = [
     "SIZES",
+    "DataCard",
     "Manifest",
     "ParserArrays",
     "SampleEntry",
@@ -30,12 +33,14 @@ __all__ = [
     "SizerDataset",
     "SizerPairs",
     "SizerRegistrations",
+    "data_card",
     "load_parser_arrays",
     "load_registrations",
     "load_scan",
     "load_size_pairs",
     "read_manifest",
     "read_sample",
+    "synthesize",
     "write_manifest",
     "write_sample",
 ]

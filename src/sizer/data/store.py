@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,8 +124,13 @@ def write_sample(
     payload: dict[str, Any] = {"meta": np.array(meta), **arrays}
 
     def write(temporary: Path) -> None:
-        with open(temporary, "wb") as handle:
-            np.savez(handle, **payload)
+        # np.savez stamps each member with the current time; a fixed stamp
+        # makes the same sample the same bytes (so reruns are checkable).
+        with zipfile.ZipFile(temporary, "w", compression=zipfile.ZIP_STORED) as archive:
+            for key, value in payload.items():
+                member = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                with archive.open(member, "w", force_zip64=True) as handle:
+                    np.lib.format.write_array(handle, np.asanyarray(value), allow_pickle=False)
 
     _atomic_replace(path, write)
     return path

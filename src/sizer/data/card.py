@@ -1,0 +1,172 @@
+"""A data card for a dataset in our format: what is in it and how well the
+garments are draped, measured from the per-garment statistics the
+generator stores in each sample (`stats`) and its `timings.jsonl`."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import statistics
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sizer.data.store import SIZES, read_manifest, read_sample
+
+__all__ = ["DataCard", "data_card"]
+
+STEPS = tuple(itertools.pairwise(SIZES))  # S→M, M→L, L→XL
+
+
+@dataclass(frozen=True)
+class DataCard:
+    """Attributes:
+    samples, subjects: totals; splits: split -> samples.
+    counts: class -> size -> samples wearing that class in that size.
+    area_change: class -> (size, next size) -> mean relative change of the
+        draped area from one size to the next (same subject and outfit).
+    mean_gap: class -> size -> mean signed vertex-to-body distance (m).
+    penetration: share of all garment vertices that ended the simulation
+        inside the body (moved back out by the generator).
+    garments_with_penetration: share of draped garments with any such vertex.
+    max_stretch, p99_stretch: the largest edge stretch (length over rest
+        length) of any garment, and the median over garments of each one's
+        99th percentile.
+    unsettled: draped garments that hit the frame limit before settling.
+    seconds_per_sample: median wall time per sample (one worker process)
+        from `timings.jsonl`, None where it is missing.
+    """
+
+    root: str
+    generator: dict[str, object]
+    samples: int
+    subjects: int
+    splits: dict[str, int]
+    counts: dict[str, dict[str, int]]
+    area_change: dict[str, dict[tuple[str, str], float]]
+    mean_gap: dict[str, dict[str, float]]
+    penetration: float
+    garments_with_penetration: float
+    max_stretch: float
+    p99_stretch: float
+    unsettled: int
+    seconds_per_sample: float | None
+
+    def to_markdown(self) -> str:
+        """The card as Markdown tables."""
+        preset = self.generator.get("preset", "?")
+        splits = ", ".join(f"{count} {split}" for split, count in sorted(self.splits.items()))
+        lines = [
+            f"**{self.samples} samples** of {self.subjects} subjects ({splits}); "
+            f"preset `{preset}`, seed {self.generator.get('seed', '?')}, "
+            f"generator v{self.generator.get('version', '?')}.",
+            "",
+            "| class | "
+            + " | ".join(SIZES)
+            + " | area S→M | area M→L | area L→XL | "
+            + " | ".join(f"gap {size} (mm)" for size in SIZES)
+            + " |",
+            "|---|" + "---:|" * (2 * len(SIZES) + len(STEPS)),
+        ]
+        for name in sorted(self.counts):
+            counts = [str(self.counts[name].get(size, 0)) for size in SIZES]
+            changes = [
+                f"{100 * self.area_change[name][step]:+.1f} %"
+                if step in self.area_change[name]
+                else "–"
+                for step in STEPS
+            ]
+            gaps = [
+                f"{1000 * self.mean_gap[name][size]:.1f}" if size in self.mean_gap[name] else "–"
+                for size in SIZES
+            ]
+            lines.append(f"| {name} | " + " | ".join(counts + changes + gaps) + " |")
+        seconds = (
+            f"{self.seconds_per_sample:.1f} s" if self.seconds_per_sample is not None else "unknown"
+        )
+        lines += [
+            "",
+            f"- Garment vertices inside the body after draping: {100 * self.penetration:.3f} % "
+            f"(in {100 * self.garments_with_penetration:.1f} % of garments; moved back out).",
+            f"- Edge stretch: worst edge {self.max_stretch:.2f}× its rest length; "
+            f"median 99th percentile {self.p99_stretch:.2f}×.",
+            f"- Garments that did not settle within the frame limit: {self.unsettled}.",
+            f"- Generation time: {seconds} per sample (median, one worker process).",
+        ]
+        return "\n".join(lines) + "\n"
+
+
+def data_card(root: str | os.PathLike[str]) -> DataCard:
+    """Measure the dataset in `root` (every sample is read and checked
+    against its manifest checksum)."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    gaps: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    # (subject, outfit without sizes, class) -> size -> draped area
+    areas: dict[tuple[str, tuple[str, ...], str], dict[str, float]] = defaultdict(dict)
+    inside = vertices = with_penetration = garments = unsettled = 0
+    max_stretch = 0.0
+    p99_stretch: list[float] = []
+    for entry in manifest.samples:
+        arrays = read_sample(root, entry)
+        if "stats" not in arrays:
+            raise ValueError(f"{root / entry.file}: no `stats` (not made by sizer data synth)")
+        outfit = tuple(sorted(entry.garments))
+        for stats in json.loads(str(arrays["stats"])):
+            name, size = stats["garment_class"], stats["size"]
+            counts[name][size] += 1
+            gaps[name][size].append(stats["mean_gap"])
+            areas[(entry.subject, outfit, name)][size] = stats["area"]
+            inside += stats["fixed"]
+            vertices += len(arrays[f"garment/{name}"])
+            with_penetration += stats["fixed"] > 0
+            garments += 1
+            unsettled += not stats["settled"]
+            max_stretch = max(max_stretch, stats["max_stretch"])
+            p99_stretch.append(stats["p99_stretch"])
+    changes: dict[str, dict[tuple[str, str], list[float]]] = defaultdict(lambda: defaultdict(list))
+    for (_, _, name), by_size in areas.items():
+        for step in STEPS:
+            if all(size in by_size for size in step):
+                changes[name][step].append(by_size[step[1]] / by_size[step[0]] - 1.0)
+    seconds = []
+    timings = root / "timings.jsonl"
+    if timings.is_file():
+        listed = {entry.id for entry in manifest.samples}
+        # A resumed run may have timed a sample more than once; keep the last.
+        latest = {}
+        for line in timings.read_text().splitlines():
+            if line.strip():
+                record = json.loads(line)
+                latest[record["id"]] = record["seconds"]
+        seconds = [value for key, value in latest.items() if key in listed]
+    splits: dict[str, int] = defaultdict(int)
+    for entry in manifest.samples:
+        splits[entry.split] += 1
+    return DataCard(
+        root=str(root),
+        generator=dict(manifest.generator),
+        samples=len(manifest.samples),
+        subjects=len({entry.subject for entry in manifest.samples}),
+        splits=dict(splits),
+        counts={name: dict(by_size) for name, by_size in counts.items()},
+        area_change={
+            name: {step: float(np.mean(values)) for step, values in by_step.items()}
+            for name, by_step in changes.items()
+        }
+        | {name: {} for name in counts if name not in changes},
+        mean_gap={
+            name: {size: float(np.mean(values)) for size, values in by_size.items()}
+            for name, by_size in gaps.items()
+        },
+        penetration=inside / max(vertices, 1),
+        garments_with_penetration=with_penetration / max(garments, 1),
+        max_stretch=max_stretch,
+        p99_stretch=statistics.median(p99_stretch) if p99_stretch else 0.0,
+        unsettled=unsettled,
+        seconds_per_sample=statistics.median(seconds) if seconds else None,
+    )

@@ -1,0 +1,255 @@
+"""The synthetic SIZER dataset: plan, shard, drape in worker processes,
+resume, and write the manifest.
+
+A plan is a deterministic function of the preset and the seed: subjects
+from the body model's shape distribution (small pose jitter around the
+A-pose), each wearing outfits of an upper and a lower garment in two or
+three consecutive sizes. The held-out split follows the paper: all samples
+of unseen subjects, plus one size of every (subject, class) of the others.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sizer.data.store import SIZES, Manifest, SampleEntry, write_manifest, write_sample
+from sizer.data.synth.drape import FAST, DrapeSettings
+from sizer.data.synth.outfit import Outfit, dress
+from sizer.garments import GARMENT_CLASSES, spec
+
+__all__ = ["GENERATOR_VERSION", "PRESETS", "Preset", "plan", "synthesize"]
+
+logger = logging.getLogger(__name__)
+
+GENERATOR_VERSION = "1"
+JITTERED_JOINTS = (
+    "spine1",
+    "spine2",
+    "spine3",
+    "neck",
+    "left_shoulder",
+    "right_shoulder",
+    "left_hip",
+    "right_hip",
+)
+POSE_JITTER = 0.03  # rad, standard deviation
+# The coat's mid-thigh hem closes around each leg, so over a skirt (one tube
+# round both thighs) it would have to pass through the skirt between the legs.
+INCOMPATIBLE = {("coat", "skirt")}
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Attributes:
+    subjects: how many people.
+    upper, lower: garment classes; every subject wears each upper class once,
+        with a lower class drawn for it.
+    sizes: how many consecutive sizes each outfit comes in (2 or 3 each,
+        drawn, when a tuple).
+    test_subjects: share of subjects held out entirely.
+    """
+
+    name: str
+    subjects: int
+    upper: tuple[str, ...]
+    lower: tuple[str, ...]
+    sizes: tuple[int, ...]
+    test_subjects: float
+    settings: DrapeSettings = FAST
+
+
+PRESETS = {
+    "tiny": Preset(
+        "tiny", subjects=3, upper=("t-shirt",), lower=("shorts",), sizes=(3,), test_subjects=0.34
+    ),
+    "full": Preset(
+        "full",
+        subjects=100,
+        upper=tuple(c for c in GARMENT_CLASSES if spec(c).layer == "upper"),
+        lower=tuple(c for c in GARMENT_CLASSES if spec(c).layer == "lower"),
+        sizes=(2, 3),
+        test_subjects=0.1,
+    ),
+}
+
+
+def _preset(name: str) -> Preset:
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
+def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
+    """Every sample of a preset, in a fixed order, from `seed`."""
+    rules = _preset(preset)
+    rng = np.random.default_rng(seed)
+    betas = body.sample_betas(rules.subjects, seed=seed).double().cpu().numpy()
+    held_out_subjects = set(
+        rng.permutation(rules.subjects)[
+            : max(1, round(rules.test_subjects * rules.subjects))
+        ].tolist()
+    )
+    jittered = [body.joint_names.index(name) for name in JITTERED_JOINTS]
+    samples = []
+    for index in range(rules.subjects):
+        subject = f"s{index:03d}"
+        pose = np.zeros((body.num_joints, 3))
+        pose[jittered] = rng.normal(0.0, POSE_JITTER, (len(jittered), 3))
+        for upper in rules.upper:
+            lowers = [c for c in rules.lower if (upper, c) not in INCOMPATIBLE]
+            lower = lowers[int(rng.integers(len(lowers)))]
+            count = int(rng.choice(rules.sizes))
+            first = int(rng.integers(0, len(SIZES) - count + 1))
+            sizes = SIZES[first : first + count]
+            held_out_size = sizes[int(rng.integers(count))]
+            for size in sizes:
+                garments = {upper: size, lower: size}
+                test = index in held_out_subjects or size == held_out_size
+                sample_id = f"{subject}_{upper}-{size}_{lower}-{size}"
+                sample_seed = int(rng.integers(2**31))
+                entry = SampleEntry(
+                    id=sample_id,
+                    subject=subject,
+                    garments=garments,
+                    split="test" if test else "train",
+                    file=f"samples/{sample_id}.npz",
+                    seed=sample_seed,
+                )
+                samples.append(
+                    (entry, Outfit(subject, betas[index], pose.copy(), garments, sample_seed))
+                )
+    return samples
+
+
+def _is_complete(path: Path) -> bool:
+    """A sample file that exists and opens (atomic writes make half files
+    impossible, but a file from an older, killed generator might not)."""
+    if not path.is_file():
+        return False
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            return "registration" in archive.files and "meta" in archive.files
+    except (OSError, ValueError, EOFError):
+        return False
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _start_worker() -> None:
+    # One core per worker: the simulator is single-threaded on the CPU and
+    # the workers are the parallelism.
+    os.environ["RAYON_NUM_THREADS"] = "1"
+    import torch
+
+    from sizer import body
+
+    torch.set_num_threads(1)
+    _WORKER["body"] = body.load("default")
+
+
+def _make(job: tuple[str, SampleEntry, Outfit, DrapeSettings]) -> tuple[str, float]:
+    root, entry, outfit, settings = job
+    started = time.perf_counter()
+    arrays, _ = dress(_WORKER["body"], outfit, settings)
+    write_sample(root, entry, arrays)
+    return entry.id, time.perf_counter() - started
+
+
+def _log_timings(root: Path, results: Iterator[tuple[str, float]]) -> None:
+    """Append each finished sample's wall time to `timings.jsonl` (kept
+    outside the checksummed samples; the data card reads it)."""
+    with open(root / "timings.jsonl", "a") as log:
+        for sample_id, seconds in results:
+            log.write(json.dumps({"id": sample_id, "seconds": round(seconds, 3)}) + "\n")
+            log.flush()
+
+
+def _progress(iterable: Iterator[tuple[str, float]], total: int) -> Iterator[tuple[str, float]]:
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm ships with sizer; this only guards odd installs
+        yield from iterable
+        return
+    yield from tqdm(iterable, total=total, desc="draping", unit="sample", smoothing=0.1)
+
+
+def synthesize(
+    out: str | os.PathLike[str],
+    preset: str = "tiny",
+    seed: int = 0,
+    workers: int = 1,
+    shard: tuple[int, int] = (0, 1),
+) -> Manifest:
+    """Generate (or finish generating) a synthetic dataset in `out`.
+
+    Args:
+        out: the dataset directory (created).
+        preset: "tiny" (minutes; tests and the demo) or "full".
+        seed: fixes subjects, sizes, splits and every random choice.
+        workers: worker processes.
+        shard: `(i, n)`: make only every n-th sample starting at i, so n
+            machines or runs can share the work.
+
+    Samples already in `out` are kept (a rerun resumes); each new one is
+    written atomically. The manifest lists every finished sample of the
+    plan, whichever run made it.
+    """
+    from sizer import body
+
+    rules = _preset(preset)
+    index, count = shard
+    if not (
+        isinstance(index, int) and isinstance(count, int) and count >= 1 and 0 <= index < count
+    ):
+        raise ValueError(f"shard: expected (i, n) with 0 <= i < n, got {shard!r}")
+    if workers < 1:
+        raise ValueError(f"workers: expected at least 1, got {workers}")
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    # Temporary files of a killed run: never renamed into place, so garbage.
+    for stale in (root / "samples").glob(".*.tmp") if (root / "samples").is_dir() else ():
+        stale.unlink()
+    model = body.load("default")
+    samples = plan(preset, seed, model)
+    mine = [item for position, item in enumerate(samples) if position % count == index]
+    todo = [
+        (str(root), entry, outfit, rules.settings)
+        for entry, outfit in mine
+        if not _is_complete(root / entry.file)
+    ]
+    logger.info(
+        "%s: %d samples in the plan, %d in this shard, %d to make",
+        preset,
+        len(samples),
+        len(mine),
+        len(todo),
+    )
+    if todo:
+        # Always in fresh worker processes with one thread each, so that a
+        # sample is the same bytes whatever the worker count (threaded float
+        # sums differ in the last bit, and the simulation amplifies that).
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(workers, initializer=_start_worker) as pool:
+            _log_timings(root, _progress(pool.imap_unordered(_make, todo), len(todo)))
+    from sizer.garments.template import body_fingerprint
+
+    generator = {
+        "version": GENERATOR_VERSION,
+        "preset": preset,
+        "seed": seed,
+        "settings": asdict(rules.settings),
+    }
+    return write_manifest(
+        root, f"default:{body_fingerprint(model)}", generator, [entry for entry, _ in samples]
+    )

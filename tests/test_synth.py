@@ -1,0 +1,210 @@
+"""The synthetic dataset generator on the tiny preset (draping with newton
+on the CPU: about a minute on two cores)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sizer import body, garments
+from sizer.data import SIZES, SizePairs, SizerDataset, data_card, read_manifest, synthesize
+from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors
+from sizer.geometry import MeshBVH
+
+pytest.importorskip("newton")
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("tiny")
+    synthesize(root, "tiny", seed=0, workers=2)
+    return root
+
+
+def stats_by_subject(root: Path) -> dict[tuple[str, str], list[dict[str, float]]]:
+    grouped = defaultdict(list)
+    for entry in read_manifest(root).samples:
+        with np.load(root / entry.file) as archive:
+            for garment in json.loads(str(archive["stats"])):
+                grouped[(entry.subject, garment["garment_class"])].append(garment)
+    return grouped
+
+
+def test_tiny_preset_plan_and_splits(tiny: Path) -> None:
+    manifest = read_manifest(tiny)
+    assert len(manifest.samples) == 9
+    assert manifest.generator["preset"] == "tiny"
+    splits: dict[str, set[str]] = {entry.subject: set() for entry in manifest.samples}
+    for entry in manifest.samples:
+        splits[entry.subject].add(entry.split)
+    # One subject held out whole; the others keep one size each for testing.
+    assert sorted(map(sorted, splits.values())) == [["test"], ["test", "train"], ["test", "train"]]
+    assert len(SizerDataset(tiny, split="test")) == 5
+    assert len(SizePairs(tiny, "t-shirt")) == 18
+
+
+def test_area_and_gap_grow_with_size(tiny: Path) -> None:
+    for (subject, name), garments_of in stats_by_subject(tiny).items():
+        ordered = sorted(garments_of, key=lambda g: SIZES.index(g["size"]))
+        areas = [g["area"] for g in ordered]
+        gaps = [g["mean_gap"] for g in ordered]
+        assert areas == sorted(areas), (subject, name, areas)
+        assert gaps == sorted(gaps), (subject, name, gaps)
+
+
+def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
+    for garments_of in stats_by_subject(tiny).values():
+        for garment in garments_of:
+            assert garment["inside_before_fix"] < 0.01
+            assert garment["max_stretch"] < 1.4  # no edge over 40 % past its rest length
+            assert garment["settled"]
+
+
+def test_registration_lies_on_the_outer_surface(
+    tiny: Path,
+) -> None:
+    model = body.load("default")
+    faces = model.faces.numpy()
+    dataset = SizerDataset(tiny)
+    for index in (0, 4, 8):
+        item = dataset[index]
+        registration = item["registration"].numpy()
+        surfaces = [(item["body"].numpy(), faces)]
+        surfaces += [
+            (item["garments"][name].numpy(), garments.template(name, model).faces)
+            for name in item["garments"]
+        ]
+        nearest = np.min(
+            [MeshBVH(v, f).closest_points(registration).distances for v, f in surfaces], axis=0
+        )
+        assert nearest.max() < 1e-4
+        # Covered skin moved: the registration is not the body under the clothes.
+        assert np.linalg.norm(registration - item["body"].numpy(), axis=1).max() > 0.005
+
+
+def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path) -> None:
+    synthesize(tmp_path, "tiny", seed=0, workers=1, shard=(1, 3))
+    # What a killed writer leaves: a temporary file that never got renamed.
+    (tmp_path / "samples" / ".s000_t-shirt-S_shorts-S.npz.12345.tmp").write_bytes(b"half a sample")
+    synthesize(tmp_path, "tiny", seed=0, workers=2)
+    for name in ["manifest.json", *(e.file for e in read_manifest(tiny).samples)]:
+        assert (tmp_path / name).read_bytes() == (tiny / name).read_bytes(), name
+    assert not list((tmp_path / "samples").glob(".*.tmp"))
+
+
+def test_grading_and_plans() -> None:
+    girth, length = scale_factors("t-shirt", "M", girth=1.0, length=0.7)
+    assert girth == pytest.approx(1.08)
+    assert length == 1.0
+    small, large = (scale_factors("t-shirt", s, 1.0, 0.7) for s in ("S", "XL"))
+    assert small[0] < girth < large[0]
+    model = body.load("default")
+    first = [entry for entry, _ in plan("full", 0, model)]
+    again = [entry for entry, _ in plan("full", 0, model)]
+    assert first == again
+    assert len({e.subject for e in first}) == PRESETS["full"].subjects
+    assert 1500 < len(first) < 2200
+    assert {name for e in first for name in e.garments} == set(garments.GARMENT_CLASSES)
+    assert not [e.id for e in first if {"coat", "skirt"} <= set(e.garments)]
+
+
+def test_data_card(tiny: Path, tmp_path: Path) -> None:
+    card = data_card(tiny)
+    entries = read_manifest(tiny).samples
+    assert (card.samples, card.subjects) == (9, 3)
+    for name in ("t-shirt", "shorts"):
+        expected: dict[str, int] = defaultdict(int)
+        for entry in entries:
+            expected[entry.garments[name]] += 1
+        assert card.counts[name] == expected
+        assert card.area_change[name]
+        assert all(v > 0 for v in card.area_change[name].values())
+        gaps = [card.mean_gap[name][size] for size in SIZES if size in card.mean_gap[name]]
+        assert gaps == sorted(gaps)
+    assert 0 <= card.penetration < 0.01
+    assert card.seconds_per_sample is not None
+    assert card.seconds_per_sample > 0
+    out = tmp_path / "card.md"
+    result = subprocess.run(
+        [sys.executable, "-m", "sizer", "data", "card", str(tiny), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert result.stdout == out.read_text() == card.to_markdown()
+    assert "| t-shirt |" in result.stdout
+    # A damaged sample is an error naming it, never a card without it.
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny, copy)
+    damaged = copy / entries[3].file
+    damaged.write_bytes(damaged.read_bytes()[:-100])
+    with pytest.raises(ValueError, match=f"{damaged.name}: checksum mismatch"):
+        data_card(copy)
+
+
+def test_body_model_without_head_labels_is_refused() -> None:
+    model = body.load("default")
+    unlabelled = body.BodyModel(
+        dataclasses.replace(model.data, region_labels=np.zeros(model.num_vertices, np.int8))
+    )
+    outfit = Outfit("s0", np.zeros(model.num_betas), np.zeros((model.num_joints, 3)), {}, 0)
+    with pytest.raises(ValueError, match="no vertex is labelled 'head'"):
+        dress(unlabelled, outfit)
+    with pytest.raises(ValueError, match="at most one upper and one lower"):
+        dress(model, dataclasses.replace(outfit, garments={"t-shirt": "M", "polo": "M"}))
+
+
+def test_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="unknown preset 'huge'"):
+        synthesize(tmp_path, "huge")
+    with pytest.raises(ValueError, match="shard"):
+        synthesize(tmp_path, "tiny", shard=(3, 3))
+    with pytest.raises(ValueError, match="size: expected one of"):
+        scale_factors("t-shirt", "XXL", 1.0, 1.0)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sizer",
+            "data",
+            "synth",
+            "--preset",
+            "tiny",
+            "--out",
+            str(tmp_path),
+            "--shard",
+            "2/2",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "expected 0 <= i < n" in result.stderr
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sizer",
+            "data",
+            "synth",
+            "--preset",
+            "huge",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "unknown preset 'huge'" in result.stderr
+    assert "Traceback" not in result.stderr
