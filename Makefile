@@ -32,6 +32,8 @@ build: $(DEPS_STAMP)
 
 demo: build
 	$(VENV)/bin/sizer showcase --out demo_output
+	$(VENV)/bin/sizer data synth --preset tiny --out demo_output/data --workers 2
+	$(VENV)/bin/sizer data card demo_output/data --out demo_output/data_card.md
 
 lint: $(DEPS_STAMP)
 	cargo fmt --check

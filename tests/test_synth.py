@@ -16,7 +16,7 @@ import pytest
 
 from sizer import body, garments
 from sizer.data import SIZES, SizePairs, SizerDataset, data_card, read_manifest, synthesize
-from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors
+from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors, scan_like
 from sizer.geometry import MeshBVH
 
 pytest.importorskip("newton")
@@ -90,6 +90,29 @@ def test_registration_lies_on_the_outer_surface(
         assert np.linalg.norm(registration - item["body"].numpy(), axis=1).max() > 0.005
 
 
+def test_scan_like_mesh(tiny: Path) -> None:
+    model = body.load("default")
+    item = SizerDataset(tiny)[2]
+    registration = item["registration"].numpy()
+    scan_vertices, scan_faces = (part.numpy() for part in item["scan"])
+    # Its own connectivity, resampled at about a centimetre ...
+    assert len(scan_faces) != model.faces.shape[0]
+    assert 0.5 < len(scan_vertices) / len(registration) < 3
+    # ... of the clothed surface: within the grid cell plus noise of it, both ways.
+    to_surface = MeshBVH(registration, model.faces.numpy()).closest_points(scan_vertices)
+    from_surface = MeshBVH(scan_vertices, scan_faces).closest_points(registration)
+    assert np.median(to_surface.distances) < 0.002
+    assert to_surface.distances.max() < 0.012
+    assert np.percentile(from_surface.distances, 99) < 0.006
+    again = scan_like(registration, model.faces.numpy(), seed=7)
+    assert all(
+        np.array_equal(a, b)
+        for a, b in zip(again, scan_like(registration, model.faces.numpy(), seed=7), strict=True)
+    )
+    with pytest.raises(ValueError, match="expected vertices"):
+        scan_like(registration[:, :2], model.faces.numpy(), seed=0)
+
+
 def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path) -> None:
     synthesize(tmp_path, "tiny", seed=0, workers=1, shard=(1, 3))
     # What a killed writer leaves: a temporary file that never got renamed.
@@ -98,6 +121,8 @@ def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path
     for name in ["manifest.json", *(e.file for e in read_manifest(tiny).samples)]:
         assert (tmp_path / name).read_bytes() == (tiny / name).read_bytes(), name
     assert not list((tmp_path / "samples").glob(".*.tmp"))
+    with pytest.raises(ValueError, match="holds a dataset generated with"):
+        synthesize(tmp_path, "tiny", seed=1)
 
 
 def test_grading_and_plans() -> None:

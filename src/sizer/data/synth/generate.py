@@ -22,7 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from sizer.data.store import SIZES, Manifest, SampleEntry, write_manifest, write_sample
+from sizer.data.store import (
+    SIZES,
+    Manifest,
+    SampleEntry,
+    read_manifest,
+    write_manifest,
+    write_sample,
+)
 from sizer.data.synth.drape import FAST, DrapeSettings
 from sizer.data.synth.outfit import Outfit, dress
 from sizer.garments import GARMENT_CLASSES, spec
@@ -57,6 +64,8 @@ class Preset:
     sizes: how many consecutive sizes each outfit comes in (2 or 3 each,
         drawn, when a tuple).
     test_subjects: share of subjects held out entirely.
+    scans: whether samples get a scan-like mesh (`scan/vertices`,
+        `scan/faces`, about 0.7 MB each).
     """
 
     name: str
@@ -65,12 +74,19 @@ class Preset:
     lower: tuple[str, ...]
     sizes: tuple[int, ...]
     test_subjects: float
+    scans: bool = False
     settings: DrapeSettings = FAST
 
 
 PRESETS = {
     "tiny": Preset(
-        "tiny", subjects=3, upper=("t-shirt",), lower=("shorts",), sizes=(3,), test_subjects=0.34
+        "tiny",
+        subjects=3,
+        upper=("t-shirt",),
+        lower=("shorts",),
+        sizes=(3,),
+        test_subjects=0.34,
+        scans=True,
     ),
     "full": Preset(
         "full",
@@ -158,10 +174,10 @@ def _start_worker() -> None:
     _WORKER["body"] = body.load("default")
 
 
-def _make(job: tuple[str, SampleEntry, Outfit, DrapeSettings]) -> tuple[str, float]:
-    root, entry, outfit, settings = job
+def _make(job: tuple[str, SampleEntry, Outfit, Preset]) -> tuple[str, float]:
+    root, entry, outfit, rules = job
     started = time.perf_counter()
-    arrays, _ = dress(_WORKER["body"], outfit, settings)
+    arrays, _ = dress(_WORKER["body"], outfit, rules.settings, scan=rules.scans)
     write_sample(root, entry, arrays)
     return entry.id, time.perf_counter() - started
 
@@ -216,6 +232,17 @@ def synthesize(
     if workers < 1:
         raise ValueError(f"workers: expected at least 1, got {workers}")
     root = Path(out)
+    if (root / "manifest.json").is_file():
+        # Version, preset and seed fix the plan (and the preset the
+        # settings); samples of two plans must not mix in one directory.
+        existing = read_manifest(root).generator
+        wanted = {"version": GENERATOR_VERSION, "preset": preset, "seed": seed}
+        found = {key: existing.get(key) for key in wanted}
+        if found != wanted:
+            raise ValueError(
+                f"{root}: holds a dataset generated with {found}, not {wanted}; "
+                "use another directory"
+            )
     root.mkdir(parents=True, exist_ok=True)
     # Temporary files of a killed run: never renamed into place, so garbage.
     for stale in (root / "samples").glob(".*.tmp") if (root / "samples").is_dir() else ():
@@ -224,7 +251,7 @@ def synthesize(
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
     todo = [
-        (str(root), entry, outfit, rules.settings)
+        (str(root), entry, outfit, rules)
         for entry, outfit in mine
         if not _is_complete(root / entry.file)
     ]
@@ -248,6 +275,7 @@ def synthesize(
         "version": GENERATOR_VERSION,
         "preset": preset,
         "seed": seed,
+        "scans": rules.scans,
         "settings": asdict(rules.settings),
     }
     return write_manifest(

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from sizer.body import REGIONS, BodyModel
 from sizer.data.synth.drape import FAST, DrapeResult, DrapeSettings, drape, panel_rest
 from sizer.data.synth.grading import scale_factors
+from sizer.data.synth.scan import scan_like
 from sizer.garments import GarmentTemplate, garment_vertices, template
 from sizer.geometry import MeshBVH, surface_area, vertex_normals
 
@@ -235,10 +236,11 @@ def _outermost(
 
 
 def dress(
-    body: BodyModel, outfit: Outfit, settings: DrapeSettings = FAST
+    body: BodyModel, outfit: Outfit, settings: DrapeSettings = FAST, scan: bool = False
 ) -> tuple[dict[str, NDArray[Any]], list[GarmentStats]]:
     """Drape the outfit on the subject (lower garment first, then the upper
-    one over the body and the lower garment) and build the sample arrays.
+    one over the body and the lower garment) and build the sample arrays;
+    with `scan`, also a scan-like mesh of the clothed surface.
 
     Raises:
         ValueError: an outfit with two garments of one layer, or a body
@@ -306,4 +308,8 @@ def dress(
     }
     for tpl, draped in draped_garments:
         arrays[f"garment/{tpl.name}"] = draped.astype(np.float32)
+    if scan:
+        arrays["scan/vertices"], arrays["scan/faces"] = scan_like(
+            arrays["registration"], faces, seed=outfit.detail_seed + 1
+        )
     return arrays, stats
