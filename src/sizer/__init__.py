@@ -6,13 +6,16 @@ Public API, re-exported here:
 - `sizer.body`: `BodyModel`, `load` (the embedded default, SMPL files).
 - `sizer.garments`: `GARMENT_CLASSES`, `template`, `garment_vertices`.
 - `sizer.viz`: headless PNG renders.
+- `sizer.data`: the dataset format, `SizerDataset`, `SizePairs`,
+  `synthesize`, readers for the released SIZER files.
+- `sizer.losses`: the training losses (eqs. 9-14).
 - `sizer.geometry`: `MeshBVH`, `closest_points`, `signed_distances`,
   `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
   `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
   `geodesic_knn`.
 """
 
-from sizer import body, garments, geometry, io, viz
+from sizer import body, data, garments, geometry, io, losses, viz
 from sizer._core import __version__
 from sizer.geometry import (
     ClosestPoints,
@@ -41,6 +44,7 @@ __all__ = [
     "__version__",
     "body",
     "closest_points",
+    "data",
     "face_normals",
     "garments",
     "gather_sum",
@@ -49,6 +53,7 @@ __all__ = [
     "geometry",
     "io",
     "load_mesh",
+    "losses",
     "mesh_edges",
     "save_mesh",
     "signed_distances",
