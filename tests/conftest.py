@@ -7,6 +7,8 @@ them, never against themselves.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from numpy.typing import NDArray
@@ -22,6 +24,18 @@ def sphere() -> tuple[NDArray[np.float32], NDArray[np.int32]]:
 @pytest.fixture(scope="session")
 def body() -> tuple[NDArray[np.float32], NDArray[np.int32]]:
     return body_like(30, 32, seed=3)
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The `tiny` synthetic preset, draped once per session (about a minute
+    on two cores; needs newton)."""
+    pytest.importorskip("newton")
+    from sizer.data import synthesize
+
+    root = tmp_path_factory.mktemp("tiny")
+    synthesize(root, "tiny", seed=0, workers=2)
+    return root
 
 
 def segment_distance(

@@ -22,11 +22,9 @@ from sizer.geometry import MeshBVH
 pytest.importorskip("newton")
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("tiny")
-    synthesize(root, "tiny", seed=0, workers=2)
-    return root
+@pytest.fixture
+def tiny(tiny_dataset: Path) -> Path:
+    return tiny_dataset
 
 
 def stats_by_subject(root: Path) -> dict[tuple[str, str], list[dict[str, float]]]:

@@ -2,7 +2,7 @@
 surface (the skirt as its own mesh), and the garment function of eq. 3."""
 
 from sizer.garments.classes import GARMENT_CLASSES, GarmentSpec, spec
-from sizer.garments.garment import garment_vertices
+from sizer.garments.garment import garment_offsets, garment_vertices
 from sizer.garments.template import EDGE_LENGTH, NEIGHBOURHOOD, GarmentTemplate, template
 
 __all__ = [
@@ -11,6 +11,7 @@ __all__ = [
     "NEIGHBOURHOOD",
     "GarmentSpec",
     "GarmentTemplate",
+    "garment_offsets",
     "garment_vertices",
     "spec",
     "template",

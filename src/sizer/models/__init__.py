@@ -1,0 +1,17 @@
+"""The networks of SIZER: pose and shape regressors, ParserNet, SizerNet."""
+
+from sizer.models.features import farthest_points, size_one_hot, vertex_normals
+from sizer.models.parser import ParserNet, ParserOutput
+from sizer.models.poseshape import PoseRegressor, ShapeRegressor
+from sizer.models.sizer_net import SizerNet
+
+__all__ = [
+    "ParserNet",
+    "ParserOutput",
+    "PoseRegressor",
+    "ShapeRegressor",
+    "SizerNet",
+    "farthest_points",
+    "size_one_hot",
+    "vertex_normals",
+]

@@ -1,0 +1,243 @@
+"""ParserNet (paper Sec. 4.2, eq. 6): a garment layer, or the body under the
+clothing, as a convex combination of input-mesh vertices over each output
+vertex's geodesic neighbourhood, `G_i = Σ_{j ∈ 𝒩_i} W_ij M_j`.
+
+Two architectures predict the logits of `W`:
+
+- `"local"` (default): one network shared by every output vertex, reading
+  that vertex's neighbourhood (positions relative to its cut-out point and
+  normals of the K neighbours, in the fixed geodesic order), its rest
+  position on the template, and a global code of the whole mesh (a
+  PointNet over 1,024 evenly spread vertices). About 0.1 M parameters for
+  any garment.
+- `"dense"` (paper-faithful): the flattened input mesh features (vertices
+  and normals) through fully connected layers to K logits per output
+  vertex. Its last layer alone has `hidden · m · K` weights.
+
+Both start at the template's cut-out `W = I^g` (the `body_weights` rows;
+Fig. 3 of the paper) without pretraining: `W = (1 - a) I^g + a S` with
+`S` the softmax of the predicted logits plus `log(I^g + 0.01)` (a blurred
+cut-out) and a learned gate `a = sigmoid(100 g)` that starts at 8e-7, so
+an untrained network reproduces `I^g M` to ~1e-8 m. A softmax alone can
+only approach the cut-out by pushing the other neighbours' weights to
+nearly zero, where their gradients vanish; the gate keeps both the exact
+start and a softmax with usable gradients, and it opens within about
+`14 / (100 lr)` Adam steps once the loss prefers `S`. `W` stays convex:
+a mix of two convex rows. The body network's neighbourhoods get one more
+slot, the smooth body vertex from the pose/shape regressors, which holds
+the whole cut-out weight: covered regions keep the smooth body, and
+training moves visible skin onto `M`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from sizer.body import BodyModel
+from sizer.garments import GarmentTemplate
+from sizer.garments.template import NEIGHBOURHOOD
+from sizer.geometry import geodesic_knn, torch_gather_sum
+from sizer.models.features import farthest_points, vertex_normals, zero_linear
+
+__all__ = ["ParserNet", "ParserOutput"]
+
+SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
+GATE_SCALE = 100.0  # the gate's parameter is scaled so Adam opens it in ~100s of steps
+GATE_START = -14.0  # sigmoid(-14) = 8e-7
+GLOBAL_POINTS = 1024
+
+
+@dataclass
+class ParserOutput:
+    """Attributes:
+    vertices: (B, m, 3) the parsed layer, `W M`.
+    weights: (B, m, K) the rows of `W` over each neighbourhood (the body
+        network's last slot is the smooth body vertex).
+    """
+
+    vertices: torch.Tensor
+    weights: torch.Tensor
+
+
+class _PointNet(nn.Module):
+    """A global code (B, C) from per-point features (B, N, F)."""
+
+    def __init__(self, features: int, code: int) -> None:
+        super().__init__()
+        self.points = nn.Sequential(
+            nn.Linear(features, 64), nn.ReLU(), nn.Linear(64, 128), nn.ReLU()
+        )
+        self.out = nn.Linear(128, code)
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        code: torch.Tensor = self.out(self.points(points).amax(dim=1))
+        return code
+
+
+class ParserNet(nn.Module):
+    """`f^g` for one garment class (`template`), or `f^B` for the body
+    (`template=None`).
+
+    Args:
+        body: the body model the registrations are in.
+        template: the garment's template on `body`; None for the body.
+        arch: "local" (scalable, default) or "dense" (paper-faithful).
+        k: neighbourhood size |𝒩_i| (paper: 50).
+        hidden: width of the hidden layers.
+        code: width of the local network's global code.
+    """
+
+    def __init__(
+        self,
+        body: BodyModel,
+        template: GarmentTemplate | None,
+        arch: Literal["local", "dense"] = "local",
+        k: int = NEIGHBOURHOOD,
+        hidden: int = 128,
+        code: int = 64,
+    ) -> None:
+        super().__init__()
+        if arch not in ("local", "dense"):
+            raise ValueError(f"arch: expected 'local' or 'dense', got {arch!r}")
+        if template is not None and template.num_body_vertices != body.num_vertices:
+            raise ValueError(
+                f"template {template.name!r} was cut from a body with "
+                f"{template.num_body_vertices} vertices; this body has {body.num_vertices}"
+            )
+        self.arch = arch
+        self.k = k
+        self.garment_class = template.name if template is not None else "body"
+        self.num_body_vertices = body.num_vertices
+        rest = body.template.detach().cpu().double().numpy()
+        faces = body.faces.detach().cpu().numpy()
+        if template is None:
+            neighbours = geodesic_knn(rest, faces, np.arange(body.num_vertices), k).indices
+            count = body.num_vertices
+            # The extra slot indexes the smooth body, stacked after M.
+            smooth_slot = body.num_vertices + np.arange(count)[:, None]
+            neighbours = np.concatenate([neighbours, smooth_slot], axis=1)
+            prior = np.zeros(neighbours.shape)
+            prior[:, -1] = 1.0
+            rest_positions = rest
+        else:
+            if k <= template.neighbourhoods.shape[1]:
+                neighbours = template.neighbourhoods[:, :k]
+            else:
+                neighbours = geodesic_knn(rest, faces, template.anchors, k).indices
+            count = template.num_vertices
+            prior = np.zeros(neighbours.shape)
+            for corner in range(3):
+                hit = neighbours == template.body_indices[:, corner : corner + 1]
+                prior += hit * template.body_barycentric[:, corner : corner + 1]
+            missing = np.abs(prior.sum(axis=1) - 1.0) > 1e-6
+            if missing.any():
+                raise ValueError(
+                    f"{template.name}: k={k} neighbourhoods miss the cut-out support of "
+                    f"{int(missing.sum())} vertices; use a larger k"
+                )
+            rest_positions = (
+                np.einsum("mk,mkc->mc", template.body_barycentric, rest[template.body_indices])
+                + template.rest_offsets
+            )
+        self.num_vertices = count
+        self.register_buffer("faces", body.faces.detach().cpu().long())
+        self.register_buffer("neighbours", torch.from_numpy(neighbours.astype(np.int64)))
+        self.register_buffer("prior", torch.tensor(prior, dtype=torch.float32))
+        self.register_buffer(
+            "log_prior", torch.tensor(np.log(prior + SOFT_FLOOR), dtype=torch.float32)
+        )
+        self.gate = nn.Parameter(torch.tensor(GATE_START / GATE_SCALE))
+        self.register_buffer("rest_positions", torch.tensor(rest_positions, dtype=torch.float32))
+        self.register_buffer(
+            "global_ids", torch.from_numpy(farthest_points(rest, min(GLOBAL_POINTS, len(rest))))
+        )
+        slots = neighbours.shape[1]
+        if arch == "local":
+            self.global_code = _PointNet(6, code)
+            self.net = nn.Sequential(
+                nn.Linear(6 * slots + 3 + code, hidden),
+                nn.ReLU(),
+                nn.Linear(hidden, hidden),
+                nn.ReLU(),
+                zero_linear(hidden, slots),
+            )
+        else:
+            self.net = nn.Sequential(
+                nn.Linear(6 * body.num_vertices, hidden),
+                nn.ReLU(),
+                nn.Linear(hidden, hidden),
+                nn.ReLU(),
+                zero_linear(hidden, count * slots),
+            )
+
+    faces: torch.Tensor
+    neighbours: torch.Tensor
+    prior: torch.Tensor
+    log_prior: torch.Tensor
+    rest_positions: torch.Tensor
+    global_ids: torch.Tensor
+
+    def forward(
+        self,
+        registration: torch.Tensor,
+        normals: torch.Tensor | None = None,
+        smooth_body: torch.Tensor | None = None,
+    ) -> ParserOutput:
+        """Parse `registration` (B, V, 3) `M`.
+
+        Args:
+            registration: the clothed single-mesh registration.
+            normals: (B, V, 3) its vertex normals (computed when None).
+            smooth_body: (B, V, 3) the smooth body `M(β̂, θ̂, 0)`; required
+                by the body network, unused by garment networks.
+        """
+        expected = (self.num_body_vertices, 3)
+        if registration.ndim != 3 or tuple(registration.shape[1:]) != expected:
+            raise ValueError(
+                f"registration: expected (B, {self.num_body_vertices}, 3) for this body model, "
+                f"got {tuple(registration.shape)}"
+            )
+        if normals is None:
+            normals = vertex_normals(registration, self.faces)
+        sources, source_normals = registration, normals
+        if self.garment_class == "body":
+            if smooth_body is None or smooth_body.shape != registration.shape:
+                raise ValueError(
+                    "the body network needs smooth_body (B, V, 3) like the registration, got "
+                    f"{None if smooth_body is None else tuple(smooth_body.shape)}"
+                )
+            sources = torch.cat([registration, smooth_body], dim=1)  # (B, 2V, 3)
+            source_normals = torch.cat([normals, vertex_normals(smooth_body, self.faces)], dim=1)
+        batch = registration.shape[0]
+        centre = registration.mean(dim=1, keepdim=True)  # (B, 1, 3)
+        if self.arch == "local":
+            gathered = sources[:, self.neighbours]  # (B, m, K, 3)
+            cutout = (self.prior[None, :, :, None] * gathered).sum(dim=2)  # (B, m, 3)
+            local = torch.cat(
+                [gathered - cutout[:, :, None], source_normals[:, self.neighbours]], dim=-1
+            ).flatten(2)  # (B, m, 6K)
+            picked = torch.cat(
+                [registration[:, self.global_ids] - centre, normals[:, self.global_ids]], dim=-1
+            )  # (B, N, 6)
+            code = self.global_code(picked)  # (B, C)
+            features = torch.cat(
+                [
+                    local,
+                    self.rest_positions.expand(batch, -1, -1),
+                    code[:, None].expand(-1, self.num_vertices, -1),
+                ],
+                dim=-1,
+            )
+            logits = self.net(features)  # (B, m, K)
+        else:
+            flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
+            logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
+        mix = torch.sigmoid(GATE_SCALE * self.gate)
+        weights = (1.0 - mix) * self.prior + mix * torch.softmax(logits + self.log_prior, dim=-1)
+        vertices = torch_gather_sum(weights, self.neighbours, sources.to(weights.dtype))
+        return ParserOutput(vertices=vertices, weights=weights)

@@ -1,0 +1,116 @@
+"""SizerNet (paper Sec. 4.3, eq. 7): a garment in one size to the same
+garment on the same body in another size.
+
+The encoder reads the input garment as its offsets `D_in` from the
+body-fitted template (`garment_offsets`, i.e. in rest space) next to each
+vertex's template position and normal, through a network shared by the vertices and
+a max-pool, to the code `x_gar` (d = 30). The decoder is also shared by
+the vertices: from `(β, x_gar, δ_in, δ_out)` and the vertex's template
+position and normal it predicts the change of offsets, with a skip connection from the
+encoder's per-vertex features (so the input's wrinkles need not pass
+through 30 numbers). Output: `G(β, θ, D_in + ΔD)` (eq. 3). The last layer
+starts at zero, so an untrained SizerNet returns its input garment.
+
+Sharing the networks across vertices keeps SizerNet small (tens of
+thousands of parameters) and independent of the template's resolution; a
+flattened fully connected encoder would need `3 m · hidden` weights per
+layer for m ≈ 5,000.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from sizer.body import BodyModel
+from sizer.garments import GarmentTemplate, garment_offsets, garment_vertices
+from sizer.models.features import size_one_hot, vertex_normals, zero_linear
+
+__all__ = ["SizerNet"]
+
+
+class SizerNet(nn.Module):
+    """Args:
+    body: the body model.
+    template: the garment class's template on `body`.
+    latent_dim: d, the size of `x_gar` (paper: 30).
+    hidden: width of the per-vertex layers.
+    """
+
+    def __init__(
+        self, body: BodyModel, template: GarmentTemplate, latent_dim: int = 30, hidden: int = 128
+    ) -> None:
+        super().__init__()
+        if template.num_body_vertices != body.num_vertices:
+            raise ValueError(
+                f"template {template.name!r} was cut from a body with "
+                f"{template.num_body_vertices} vertices; this body has {body.num_vertices}"
+            )
+        # Kept out of the module tree: the body model is shared, not trained.
+        self._body = body
+        self.template = template
+        self.garment_class = template.name
+        self.num_vertices = template.num_vertices
+        self.num_betas = body.num_betas
+        with torch.no_grad():
+            rest = garment_vertices(body, template)[None, 0].float()
+            faces = torch.from_numpy(template.faces)
+            # Where each vertex is on the template and which way is out:
+            # growing a size is mostly a move along the normals.
+            frame = torch.cat([rest, vertex_normals(rest, faces)], dim=-1)[0]  # (m, 6)
+        self.register_buffer("rest_frame", frame)
+        self.encoder_points = nn.Sequential(
+            nn.Linear(9, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU()
+        )
+        self.encoder_code = nn.Linear(hidden, latent_dim)
+        self.decoder = nn.Sequential(
+            nn.Linear(6 + latent_dim + body.num_betas + 8 + hidden, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(),
+            zero_linear(hidden, 3),
+        )
+
+    rest_frame: torch.Tensor
+
+    def forward(
+        self,
+        garment: torch.Tensor,
+        betas: torch.Tensor,
+        size_in: torch.Tensor,
+        size_out: torch.Tensor,
+        pose: torch.Tensor | None = None,
+        trans: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Resize `garment` (B, m, 3) on the body `betas` (B, S) from
+        `size_in` to `size_out` ((B,) indices into ("S", "M", "L", "XL"));
+        `pose` (B, J, 3) and `trans` (B, 3) default to zero. Returns
+        (B, m, 3)."""
+        if garment.ndim != 3 or tuple(garment.shape[1:]) != (self.num_vertices, 3):
+            raise ValueError(
+                f"garment: expected (B, {self.num_vertices}, 3) for the {self.garment_class} "
+                f"template, got {tuple(garment.shape)}"
+            )
+        batch = garment.shape[0]
+        if betas.shape != (batch, self.num_betas):
+            raise ValueError(
+                f"betas: expected ({batch}, {self.num_betas}), got {tuple(betas.shape)}"
+            )
+        for name, sizes in (("size_in", size_in), ("size_out", size_out)):
+            if sizes.shape != (batch,):
+                raise ValueError(f"{name}: expected ({batch},), got {tuple(sizes.shape)}")
+        offsets_in = garment_offsets(self._body, self.template, garment, betas, pose, trans)
+        offsets_in = offsets_in.to(garment.dtype)  # (B, m, 3)
+        positions = self.rest_frame.to(garment).expand(batch, -1, -1)  # (B, m, 6)
+        local = self.encoder_points(torch.cat([offsets_in, positions], dim=-1))  # (B, m, H)
+        code = self.encoder_code(local.amax(dim=1))  # (B, d)
+        sizes = torch.cat([size_one_hot(size_in), size_one_hot(size_out)], dim=-1).to(garment)
+        conditions = torch.cat([code, betas.to(garment), sizes], dim=-1)  # (B, d + S + 8)
+        decoded = self.decoder(
+            torch.cat(
+                [positions, conditions[:, None].expand(-1, self.num_vertices, -1), local], dim=-1
+            )
+        )  # (B, m, 3)
+        return garment_vertices(
+            self._body, self.template, betas, pose, trans, garment_offsets=offsets_in + decoded
+        ).to(garment.dtype)

@@ -1,0 +1,199 @@
+"""The networks: shapes, the convex weights, the starting points (cut-out,
+smooth body, identity resize) and that a few steps of training lower the
+paper's losses."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+from sizer import body, garments, losses
+from sizer.models import (
+    ParserNet,
+    PoseRegressor,
+    ShapeRegressor,
+    SizerNet,
+    farthest_points,
+    size_one_hot,
+    vertex_normals,
+)
+
+
+@pytest.fixture(scope="module")
+def model() -> body.BodyModel:
+    return body.load("default")
+
+
+@pytest.fixture(scope="module")
+def posed(model: body.BodyModel) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    generator = torch.Generator().manual_seed(0)
+    betas = model.sample_betas(2, seed=3)
+    pose = 0.05 * torch.randn(2, model.num_joints, 3, generator=generator)
+    return betas, pose, model(betas, pose).vertices
+
+
+def cutout(template: garments.GarmentTemplate, mesh: torch.Tensor) -> torch.Tensor:
+    weights = template.body_weights.to(mesh.dtype)
+    return torch.stack([weights @ item for item in mesh])
+
+
+@pytest.mark.parametrize(("arch", "hidden"), [("local", 64), ("dense", 8)])
+def test_parser_starts_at_the_cutout(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...], arch: str, hidden: int
+) -> None:
+    template = garments.template("t-shirt", model)
+    net = ParserNet(model, template, arch=arch, hidden=hidden)  # type: ignore[arg-type]
+    registration = posed[2]
+    out = net(registration)
+    assert out.vertices.shape == (2, template.num_vertices, 3)
+    assert out.weights.shape == (2, template.num_vertices, 50)
+    assert out.vertices.dtype == out.weights.dtype == torch.float32
+    assert bool((out.weights >= 0).all())
+    torch.testing.assert_close(out.weights.sum(-1), torch.ones(2, template.num_vertices))
+    # W = I^g: the network reproduces the cut-out body_weights · M.
+    torch.testing.assert_close(out.vertices, cutout(template, registration), atol=2e-6, rtol=0)
+    # ... and it is G = W M over the neighbourhoods, by a naive gather.
+    naive = (out.weights[..., None] * registration[:, net.neighbours]).sum(dim=2)
+    torch.testing.assert_close(out.vertices, naive, atol=1e-6, rtol=1e-5)
+    out.vertices.square().sum().backward()
+    assert all(p.grad is not None for p in net.parameters() if p.requires_grad)
+
+
+def test_body_parser_starts_at_the_smooth_body(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    net = ParserNet(model, None, hidden=32)
+    smooth = posed[2] + 0.01
+    out = net(posed[2], smooth_body=smooth)
+    assert out.weights.shape == (2, model.num_vertices, 51)
+    torch.testing.assert_close(out.vertices, smooth, atol=1e-6, rtol=0)
+    with pytest.raises(ValueError, match="needs smooth_body"):
+        net(posed[2])
+
+
+def test_parser_training_lowers_the_losses(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    template = garments.template("shorts", model)
+    torch.manual_seed(0)
+    net = ParserNet(model, template, hidden=32)
+    registration = posed[2]
+    # A garment W M can represent but the cut-out is not: each vertex at the
+    # mean of its five geodesically nearest neighbours.
+    target = registration[:, net.neighbours[:, :5]].mean(dim=2)
+    faces = template.faces
+
+    def terms() -> dict[str, torch.Tensor]:
+        out = net(registration)
+        return {
+            "vertex": losses.vertex_l1(out.vertices, target),
+            "normal": 0.1 * losses.normal_loss(out.vertices, target, faces),
+            "laplacian": losses.laplacian_loss(out.vertices, target, faces),
+            "weights": 0.1 * losses.weight_regularizer(out.weights, net.neighbours, registration),
+        }
+
+    # A high rate: the gate from the cut-out opens in ~14 / (100 lr) steps.
+    optimiser = torch.optim.Adam(net.parameters(), lr=1e-2)
+    before = {name: value.item() for name, value in terms().items()}
+    for _ in range(30):
+        optimiser.zero_grad()
+        loss = sum(terms().values(), torch.zeros(()))
+        torch.autograd.backward(loss)
+        optimiser.step()
+    after = {name: value.item() for name, value in terms().items()}
+    assert after["vertex"] < 0.8 * before["vertex"]
+    assert after["laplacian"] < 0.8 * before["laplacian"]
+    assert sum(after.values()) < 0.8 * sum(before.values())
+
+
+def test_sizer_net_starts_at_identity_and_learns(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    betas, pose, _ = posed
+    template = garments.template("t-shirt", model)
+    torch.manual_seed(0)
+    net = SizerNet(model, template, hidden=32)
+    sizes_in, sizes_out = torch.tensor([0, 1]), torch.tensor([2, 3])
+    garment = garments.garment_vertices(model, template, betas, pose)
+    garment = garment + 0.003 * vertex_normals(garment, torch.from_numpy(template.faces))
+    resized = net(garment, betas, sizes_in, sizes_out, pose=pose)
+    assert resized.shape == garment.shape
+    torch.testing.assert_close(resized, garment, atol=2e-6, rtol=0)
+    # A bigger size: 1 cm further out along the normals per size step.
+    normals = vertex_normals(garment, torch.from_numpy(template.faces))
+    target = garment + 0.01 * (sizes_out - sizes_in).float()[:, None, None] * normals
+    optimiser = torch.optim.Adam(net.parameters(), lr=3e-3)
+    before = losses.vertex_l1(net(garment, betas, sizes_in, sizes_out, pose=pose), target).item()
+    for _ in range(30):
+        optimiser.zero_grad()
+        loss = losses.vertex_l1(net(garment, betas, sizes_in, sizes_out, pose=pose), target)
+        torch.autograd.backward(loss)
+        optimiser.step()
+    after = losses.vertex_l1(net(garment, betas, sizes_in, sizes_out, pose=pose), target).item()
+    assert after < 0.5 * before
+    with pytest.raises(ValueError, match=r"expected indices into \('S', 'M', 'L', 'XL'\)"):
+        net(garment, betas, torch.tensor([0, 4]), sizes_out)
+
+
+def test_garment_offsets_invert_garment_vertices(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    betas, pose, _ = posed
+    template = garments.template("pants", model)
+    offsets = 0.02 * torch.randn(2, template.num_vertices, 3)
+    trans = torch.tensor([[0.1, 0.0, -0.2], [0.0, 0.3, 0.0]])
+    draped = garments.garment_vertices(model, template, betas, pose, trans, offsets)
+    recovered = garments.garment_offsets(model, template, draped, betas, pose, trans)
+    torch.testing.assert_close(recovered, offsets, atol=2e-6, rtol=0)
+
+
+def test_pose_and_shape_regressors(model: body.BodyModel, posed: tuple[torch.Tensor, ...]) -> None:
+    registration = posed[2]
+    with torch.no_grad():
+        pose = PoseRegressor(model, hidden=32)(registration)
+        betas = ShapeRegressor(model, hidden=32)(registration)
+    assert pose.shape == (2, model.num_joints, 3)
+    assert betas.shape == (2, model.num_betas)
+    # They start at the A-pose and the mean shape.
+    assert float(pose.abs().max()) == 0.0
+    torch.testing.assert_close(betas, torch.zeros_like(betas))
+    # Translating the input changes nothing: coordinates are centred.
+    shifted = PoseRegressor(model, hidden=32)
+    torch.nn.init.normal_(shifted.layers[-1].weight)  # type: ignore[arg-type]
+    torch.testing.assert_close(
+        shifted(registration + 1.0), shifted(registration), atol=1e-4, rtol=0
+    )
+
+
+def test_features() -> None:
+    points = torch.rand(200, 3).numpy()
+    chosen = farthest_points(points, 20)
+    assert len(set(chosen.tolist())) == 20
+    assert chosen[0] == 0
+    torch.testing.assert_close(
+        size_one_hot(torch.tensor([0, 3])), torch.tensor([[1.0, 0, 0, 0], [0, 0, 0, 1.0]])
+    )
+    with pytest.raises(ValueError, match="integer indices"):
+        size_one_hot(torch.tensor([0.5]))
+
+
+def test_bad_input_names_both_sides(model: body.BodyModel) -> None:
+    template = garments.template("t-shirt", model)
+    net = ParserNet(model, template, hidden=16)
+    with pytest.raises(
+        ValueError, match=r"expected \(B, 13348, 3\) for this body model, got \(1, 6890, 3\)"
+    ):
+        net(torch.zeros(1, 6890, 3))
+    with pytest.raises(ValueError, match="expected 'local' or 'dense'"):
+        ParserNet(model, template, arch="wide")  # type: ignore[arg-type]
+    other = dataclasses.replace(template, num_body_vertices=6890)
+    with pytest.raises(ValueError, match="cut from a body with 6890 vertices; this body has 13348"):
+        ParserNet(model, other)
+    with pytest.raises(ValueError, match="cut from a body with 6890 vertices; this body has 13348"):
+        SizerNet(model, other)
+    with pytest.raises(ValueError, match="use a larger k"):
+        ParserNet(model, template, k=1)
+    with pytest.raises(ValueError, match=r"registration: expected \(B, 13348, 3\)"):
+        PoseRegressor(model)(torch.zeros(2, 100, 3))
