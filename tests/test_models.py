@@ -94,7 +94,7 @@ def test_parser_training_lowers_the_losses(
             "weights": 0.1 * losses.weight_regularizer(out.weights, net.neighbours, registration),
         }
 
-    # A high rate: the gate from the cut-out opens in ~14 / (100 lr) steps.
+    # A high rate, so the gate from the cut-out opens within the first steps.
     optimiser = torch.optim.Adam(net.parameters(), lr=1e-2)
     before = {name: value.item() for name, value in terms().items()}
     for _ in range(30):

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from sizer.body import BodyModel
 from sizer.geometry import closest_points, geodesic_distances, mesh_edges
 
 __all__ = [
@@ -28,6 +29,9 @@ __all__ = [
     "laplacian_coordinates",
     "laplacian_loss",
     "normal_loss",
+    "pose_loss",
+    "shape_loss",
+    "shape_sigmas",
     "skin_weights",
     "vertex_l1",
     "weight_regularizer",
@@ -271,3 +275,58 @@ def weight_regularizer(
     distances = (gathered - anchor).norm(dim=-1)  # (B, m, K)
     loss: torch.Tensor = (weights * distances).sum(dim=-1).mean()
     return loss
+
+
+def _mean_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    distance: torch.Tensor = (a - b).norm(dim=-1).mean()
+    return distance
+
+
+def shape_sigmas(body: BodyModel) -> torch.Tensor:
+    """(S,) the geometric size of each shape coefficient: the RMS vertex
+    displacement (m) of one unit of `β_i`. The paper scales eq. 5 by the
+    standard deviations of SMPL's shape PCA; with unit-variance β those are
+    exactly how far a unit of each coefficient moves the surface."""
+    sigmas: torch.Tensor = body.shapedirs.square().sum(dim=1).mean(dim=0).sqrt()
+    return sigmas
+
+
+def pose_loss(
+    body: BodyModel,
+    predicted_pose: torch.Tensor,
+    pose: torch.Tensor,
+    betas: torch.Tensor,
+    registration: torch.Tensor,
+    w_pose: float = 1.0,
+    w_vertex: float = 1.0,
+) -> torch.Tensor:
+    """Eq. 4: `w_pose ||θ̂ - θ||² + w_v ||M(β, θ̂, 0) - M(β, θ, D)||` with the
+    reference β; the first term summed over the pose and averaged over the
+    batch, the second the mean vertex distance (m) to the clothed input.
+
+    Args:
+        predicted_pose, pose: (B, J, 3) axis-angle.
+        betas: (B, S) the reference shape.
+        registration: (B, V, 3) the clothed input.
+    """
+    parameters = (predicted_pose - pose).square().flatten(1).sum(dim=1).mean()
+    smooth = body(betas, predicted_pose).vertices
+    return w_pose * parameters + w_vertex * _mean_distance(smooth, registration)
+
+
+def shape_loss(
+    body: BodyModel,
+    predicted_betas: torch.Tensor,
+    betas: torch.Tensor,
+    pose: torch.Tensor,
+    registration: torch.Tensor,
+    w_shape: float = 1.0,
+    w_vertex: float = 1.0,
+) -> torch.Tensor:
+    """Eq. 5: `w_shape Σ_i σ_i (β̂_i - β_i)² + w_v ||M(β̂, θ, 0) - M(β, θ, D)||`
+    with the reference θ and `σ = shape_sigmas(body)`; reductions as in
+    `pose_loss`."""
+    sigmas = shape_sigmas(body).to(predicted_betas)
+    parameters = (sigmas * (predicted_betas - betas).square()).sum(dim=1).mean()
+    smooth = body(predicted_betas, pose).vertices
+    return w_shape * parameters + w_vertex * _mean_distance(smooth, registration)

@@ -15,18 +15,21 @@ Two architectures predict the logits of `W`:
   vertex. Its last layer alone has `hidden · m · K` weights.
 
 Both start at the template's cut-out `W = I^g` (the `body_weights` rows;
-Fig. 3 of the paper) without pretraining: `W = (1 - a) I^g + a S` with
-`S` the softmax of the predicted logits plus `log(I^g + 0.01)` (a blurred
-cut-out) and a learned gate `a = sigmoid(100 g)` that starts at 8e-7, so
-an untrained network reproduces `I^g M` to ~1e-8 m. A softmax alone can
-only approach the cut-out by pushing the other neighbours' weights to
-nearly zero, where their gradients vanish; the gate keeps both the exact
-start and a softmax with usable gradients, and it opens within about
-`14 / (100 lr)` Adam steps once the loss prefers `S`. `W` stays convex:
-a mix of two convex rows. The body network's neighbourhoods get one more
-slot, the smooth body vertex from the pose/shape regressors, which holds
-the whole cut-out weight: covered regions keep the smooth body, and
-training moves visible skin onto `M`.
+Fig. 3 of the paper): `W = (1 - a) I^g + a S` with `S` the softmax of the
+predicted logits plus `log(I^g + 0.01)` (a blurred cut-out) and a learned
+gate `a = sigmoid(1000 g)` that starts at 8e-7, so an untrained network
+reproduces `I^g M` to ~1e-8 m. (A softmax alone can only approach the
+cut-out by pushing the other neighbours' weights to nearly zero, where
+their gradients vanish.) While the gate is closed, the gradient reaching
+`S` through `W` is scaled by it and only linearised at the cut-out, so
+training also supervises the softmax branch alone (`soft_vertices = S M`,
+the "soft" loss term; the paper's pretraining of `W` towards `I^g` plays
+the same part); once `S` beats the cut-out the gate opens, within about
+`14 / (1000 lr)` Adam steps. `W` stays convex: a mix of two convex rows.
+The body network's neighbourhoods get one more slot, the smooth body
+vertex from the pose/shape regressors, which holds the whole cut-out
+weight: covered regions keep the smooth body, and training moves visible
+skin onto `M`.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ from sizer.models.features import farthest_points, vertex_normals, zero_linear
 __all__ = ["ParserNet", "ParserOutput"]
 
 SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
-GATE_SCALE = 100.0  # the gate's parameter is scaled so Adam opens it in ~100s of steps
+GATE_SCALE = 1000.0  # scales the gate's parameter so Adam opens it in ~14 / (1000 lr) steps
 GATE_START = -14.0  # sigmoid(-14) = 8e-7
 GLOBAL_POINTS = 1024
 
@@ -58,10 +61,13 @@ class ParserOutput:
     vertices: (B, m, 3) the parsed layer, `W M`.
     weights: (B, m, K) the rows of `W` over each neighbourhood (the body
         network's last slot is the smooth body vertex).
+    soft_vertices: (B, m, 3) `S M`, the softmax branch alone; training
+        supervises it too, so it learns while the gate is still closed.
     """
 
     vertices: torch.Tensor
     weights: torch.Tensor
+    soft_vertices: torch.Tensor
 
 
 class _PointNet(nn.Module):
@@ -238,6 +244,9 @@ class ParserNet(nn.Module):
             flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
             logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
         mix = torch.sigmoid(GATE_SCALE * self.gate)
-        weights = (1.0 - mix) * self.prior + mix * torch.softmax(logits + self.log_prior, dim=-1)
-        vertices = torch_gather_sum(weights, self.neighbours, sources.to(weights.dtype))
-        return ParserOutput(vertices=vertices, weights=weights)
+        soft = torch.softmax(logits + self.log_prior, dim=-1)
+        weights = (1.0 - mix) * self.prior + mix * soft
+        sources = sources.to(weights.dtype)
+        vertices = torch_gather_sum(weights, self.neighbours, sources)
+        soft_vertices = torch_gather_sum(soft, self.neighbours, sources)
+        return ParserOutput(vertices=vertices, weights=weights, soft_vertices=soft_vertices)

@@ -1,0 +1,22 @@
+"""Training: configs and presets, the tasks (pose/shape, ParserNet,
+SizerNet), checkpoints and the shared loop (see `training/` for the
+scripts)."""
+
+from sizer.training.checkpoint import load_checkpoint, save_checkpoint
+from sizer.training.config import TASKS, TrainConfig, load_config
+from sizer.training.loop import EpochMetrics, TrainResult, train
+from sizer.training.tasks import StepResult, Task, make_task
+
+__all__ = [
+    "TASKS",
+    "EpochMetrics",
+    "StepResult",
+    "Task",
+    "TrainConfig",
+    "TrainResult",
+    "load_checkpoint",
+    "load_config",
+    "make_task",
+    "save_checkpoint",
+    "train",
+]

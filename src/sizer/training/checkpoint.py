@@ -1,0 +1,72 @@
+"""Checkpoints: the resolved config, the model, the optimiser, the epoch
+and every random state, written atomically (a killed run never leaves a
+broken checkpoint) and checked on load against the model they are for."""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+__all__ = ["load_checkpoint", "random_state", "restore_random_state", "save_checkpoint"]
+
+
+def random_state() -> dict[str, Any]:
+    # Every global generator, the legacy numpy one included: code a run
+    # calls may draw from any of them, and a resumed run must continue each.
+    return {
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),  # noqa: NPY002
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+    }
+
+
+def restore_random_state(state: dict[str, Any]) -> None:
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])  # noqa: NPY002
+    torch.set_rng_state(state["torch"])
+    if state["cuda"] and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def save_checkpoint(path: str | os.PathLike[str], content: dict[str, Any]) -> None:
+    """Write `content` to `path` through a temporary file and a rename."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        torch.save(content, temporary)
+        os.replace(temporary, target)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def load_checkpoint(
+    path: str | os.PathLike[str], identity: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Read a checkpoint. With `identity` (what the checkpoint must be for:
+    task, garment class, body model, architecture), any difference is a
+    ValueError naming both sides."""
+    source = Path(path)
+    if not source.is_file():
+        raise ValueError(f"{source}: no checkpoint there")
+    try:
+        # Our checkpoints hold numpy random state and plain containers.
+        content: dict[str, Any] = torch.load(source, map_location="cpu", weights_only=False)
+    except Exception as error:  # torch raises several unrelated types for bad files
+        raise ValueError(f"{source}: unreadable checkpoint ({error})") from None
+    if identity is not None:
+        found = content.get("identity", {})
+        for key, wanted in identity.items():
+            if found.get(key) != wanted:
+                raise ValueError(
+                    f"{source}: checkpoint is for {key} {found.get(key)!r}, "
+                    f"but this run's {key} is {wanted!r}"
+                )
+    return content

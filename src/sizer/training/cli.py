@@ -1,0 +1,89 @@
+"""The command line the training scripts share:
+
+    python training/train_parser.py --data DIR --out DIR --epochs N
+        [--garment-class CLASS] [--preset NAME | --config FILE] [--resume]
+        [--batch-size B] [--lr LR] [--seed S] [--device auto|cpu|cuda]
+
+Presets are TOML files shipped in `sizer/training/presets/`: NAME is
+`<task>` (the default), `<task>-smoke` or, for ParserNet, `parser-dense`.
+Run under `torchrun --nproc_per_node N` for data-parallel training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+
+from sizer.training.config import load_config
+from sizer.training.loop import train
+
+__all__ = ["PRESETS", "main", "preset_path"]
+
+PRESETS = resources.files("sizer.training") / "presets"
+
+
+def preset_path(name: str) -> Path:
+    """The shipped preset `name` (ValueError listing them when unknown)."""
+    path = Path(str(PRESETS / f"{name}.toml"))
+    if not path.is_file():
+        known = sorted(
+            p.name.removesuffix(".toml") for p in PRESETS.iterdir() if p.name.endswith(".toml")
+        )
+        raise ValueError(f"unknown preset {name!r}; expected one of {known}")
+    return path
+
+
+def _parser(task: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=f"Train the {task} task on a sizer dataset.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--data", type=Path, required=True, help="dataset directory")
+    parser.add_argument("--out", type=Path, required=True, help="run directory")
+    parser.add_argument("--epochs", type=int, help="epochs (default: the preset's)")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--preset", default=task, help="a shipped preset")
+    source.add_argument("--config", type=Path, help="a TOML config file instead")
+    if task != "poseshape":
+        parser.add_argument(
+            "--garment-class", required=True, help="garment class (ParserNet: or 'body')"
+        )
+    parser.add_argument("--resume", action="store_true", help="continue OUT/checkpoint.pt")
+    parser.add_argument("--batch-size", type=int)
+    parser.add_argument("--lr", type=float)
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
+    parser.add_argument("--max-samples", type=int, help="use the first N training samples")
+    return parser
+
+
+def main(task: str, argv: Sequence[str] | None = None) -> int:
+    """Parse `argv`, train, print the last epoch's metrics; 2 on bad input."""
+    args = _parser(task).parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        path = args.config if args.config is not None else preset_path(args.preset)
+        config = load_config(
+            path,
+            task=task,
+            data=str(args.data),
+            out=str(args.out),
+            garment_class=getattr(args, "garment_class", None),
+            epochs=args.epochs,
+            batch_size=args.batch_size,
+            lr=args.lr,
+            seed=args.seed,
+            device=args.device,
+            max_samples=args.max_samples,
+        )
+        result = train(config, resume=args.resume)
+    except ValueError as error:
+        print(f"train {task}: error: {error}", file=sys.stderr)
+        return 2
+    for row in result.metrics[-2:]:
+        print(f"epoch {row.epoch} {row.split}: loss {row.loss:.5g}, v_err {row.v_err_mm:.2f} mm")
+    return 0

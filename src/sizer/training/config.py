@@ -1,0 +1,98 @@
+"""Training configuration: one frozen dataclass, read from TOML presets and
+command-line overrides, saved resolved in every checkpoint."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["TASKS", "TrainConfig", "load_config"]
+
+TASKS = ("poseshape", "parser", "sizer")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Attributes:
+    task: "poseshape" (f^θ and f^β), "parser" (ParserNet for
+        `garment_class`, or the body network for "body") or "sizer".
+    garment_class: the garment (parser, sizer), "body" for f^B.
+    data, out: dataset and output directories.
+    epochs, batch_size, lr: Adam on the training split (paper: 8, 1e-4).
+    seed: model initialisation and the order of batches.
+    device: "auto" (CUDA when available), "cpu" or "cuda".
+    loader_workers: DataLoader worker processes.
+    model: keyword arguments of the network (e.g. `arch`, `hidden`).
+    weights: loss weights by term (eqs. 4-5, 8-9; the paper gives none).
+    max_samples: use only the first N training samples (0: all), for
+        smoke runs.
+    """
+
+    task: str
+    data: str
+    out: str
+    garment_class: str = ""
+    epochs: int = 10
+    batch_size: int = 8
+    lr: float = 1e-4
+    seed: int = 0
+    device: str = "auto"
+    loader_workers: int = 0
+    model: dict[str, Any] = field(default_factory=dict)
+    weights: dict[str, float] = field(default_factory=dict)
+    max_samples: int = 0
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"task: expected one of {TASKS}, got {self.task!r}")
+        if self.task in ("parser", "sizer") and not self.garment_class:
+            raise ValueError(f"task {self.task!r} needs a garment_class")
+        for name in ("epochs", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
+        if self.lr <= 0:
+            raise ValueError(f"lr: expected a positive rate, got {self.lr}")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ValueError(f"device: expected auto, cpu or cuda, got {self.device!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def load_config(preset: str | os.PathLike[str] | None = None, **overrides: Any) -> TrainConfig:
+    """A config from a TOML file (its keys are `TrainConfig` fields; tables
+    `model` and `weights` merge with the overrides) and keyword overrides
+    (None values are ignored)."""
+    values: dict[str, Any] = {}
+    if preset is not None:
+        path = Path(preset)
+        if not path.is_file():
+            raise ValueError(f"{path}: no such config file")
+        try:
+            values = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as error:
+            raise ValueError(f"{path}: malformed TOML ({error})") from None
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"{preset}: unknown keys {unknown}; expected some of {sorted(known)}")
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        if key in ("model", "weights"):
+            values[key] = {**values.get(key, {}), **value}
+        else:
+            values[key] = value
+    try:
+        return TrainConfig(**values)
+    except TypeError as error:
+        raise ValueError(f"config: {error}") from None

@@ -1,0 +1,318 @@
+"""What each training script trains: the model, the items it reads from a
+sizer dataset, its loss (the paper's eqs. 4-5 and 8-14) and its vertex
+error. The loop in `loop.py` is the same for all three."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.data import Dataset
+
+from sizer import losses
+from sizer.body import BodyModel
+from sizer.data import SizePairs, SizerDataset
+from sizer.garments import template
+from sizer.garments.template import body_fingerprint
+from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, SizerNet
+from sizer.training.config import TrainConfig
+
+__all__ = [
+    "PARSER_WEIGHTS",
+    "POSESHAPE_WEIGHTS",
+    "SIZER_WEIGHTS",
+    "StepResult",
+    "Task",
+    "make_task",
+]
+
+# Loss weights the paper does not give; chosen so each term starts within
+# an order of magnitude of the vertex term on the tiny preset.
+# "soft" supervises ParserNet's softmax branch alone (see sizer.models.parser).
+PARSER_WEIGHTS = {
+    "vertex": 1.0,
+    "normal": 0.01,
+    "laplacian": 1.0,
+    "interp": 1.0,
+    "w": 0.1,
+    "soft": 1.0,
+}
+SIZER_WEIGHTS = {"vertex": 1.0, "normal": 0.01, "laplacian": 1.0, "interp": 1.0}
+POSESHAPE_WEIGHTS = {"pose": 1.0, "shape": 10.0, "vertex": 1.0}
+
+
+@dataclass
+class StepResult:
+    """Attributes:
+    loss: the weighted total (scalar tensor).
+    terms: each weighted term's value.
+    vertex_error: summed per-sample mean vertex error (m), and `count` the
+        samples it sums, so errors average correctly across batches.
+    """
+
+    loss: torch.Tensor
+    terms: dict[str, float]
+    vertex_error: float
+    count: int
+
+
+class TaskItems(Dataset[dict[str, torch.Tensor]]):
+    """A sizer dataset reduced to the tensors one task needs."""
+
+    def __init__(self, source: Any, keys: Any, limit: int = 0) -> None:
+        self.source, self.keys = source, keys
+        self.length = min(len(source), limit) if limit else len(source)
+
+    def __len__(self) -> int:
+        return self.length
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        item: dict[str, torch.Tensor] = self.keys(self.source[index])
+        return item
+
+
+def _per_sample_error(predicted: torch.Tensor, target: torch.Tensor) -> float:
+    return float((predicted - target).detach().norm(dim=-1).mean(dim=1).sum())
+
+
+class Task:
+    """Base: holds the config, the body model and the weights."""
+
+    defaults: ClassVar[dict[str, float]] = {}
+
+    def __init__(self, config: TrainConfig, body: BodyModel) -> None:
+        self.config = config
+        self.body = body
+        unknown = sorted(set(config.weights) - set(self.defaults))
+        if unknown:
+            raise ValueError(
+                f"weights: unknown terms {unknown} for task {config.task!r}; "
+                f"expected some of {sorted(self.defaults)}"
+            )
+        self.weights = {**self.defaults, **config.weights}
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        return {
+            "task": self.config.task,
+            "garment_class": self.config.garment_class,
+            "body_model": body_fingerprint(self.body),
+            "model": dict(sorted(self.config.model.items())),
+        }
+
+    def build_model(self) -> nn.Module:
+        raise NotImplementedError
+
+    def dataset(self, split: str) -> TaskItems:
+        raise NotImplementedError
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        raise NotImplementedError
+
+    def _check_vertices(self, dataset: Any, key: str, count: int, what: str) -> None:
+        if len(dataset):
+            found = dataset[0][key].shape[0]
+            if found != count:
+                raise ValueError(
+                    f"{self.config.data}: its {key} has {found} vertices, {what} {count}"
+                )
+
+
+class _PoseShape(nn.Module):
+    """Both regressors in one module (one optimiser, one DDP wrapper)."""
+
+    def __init__(self, body: BodyModel, **kwargs: Any) -> None:
+        super().__init__()
+        self.pose = PoseRegressor(body, **kwargs)
+        self.shape = ShapeRegressor(body, **kwargs)
+
+    def forward(self, registration: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.pose(registration), self.shape(registration)
+
+
+class PoseShapeTask(Task):
+    """`f^θ` and `f^β` together, each against the other's reference value
+    (eqs. 4-5; the paper trains them separately at first this way)."""
+
+    defaults = POSESHAPE_WEIGHTS
+
+    def build_model(self) -> nn.Module:
+        return _PoseShape(self.body, **self.config.model)
+
+    def dataset(self, split: str) -> TaskItems:
+        source = SizerDataset(self.config.data, split=split)
+        self._check_vertices(source, "registration", self.body.num_vertices, "the body model")
+        keys = ("registration", "betas", "pose")
+        return TaskItems(source, lambda item: {k: item[k] for k in keys}, self._limit(split))
+
+    def _limit(self, split: str) -> int:
+        return self.config.max_samples if split == "train" else 0
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        registration, betas, pose = batch["registration"], batch["betas"], batch["pose"]
+        predicted_pose, predicted_betas = model(registration)
+        w = self.weights
+        pose_term = losses.pose_loss(
+            self.body, predicted_pose, pose, betas, registration, w["pose"], w["vertex"]
+        )
+        shape_term = losses.shape_loss(
+            self.body, predicted_betas, betas, pose, registration, w["shape"], w["vertex"]
+        )
+        with torch.no_grad():
+            predicted = self.body(predicted_betas, predicted_pose).vertices
+            reference = self.body(betas, pose).vertices
+        return StepResult(
+            pose_term + shape_term,
+            {"pose": pose_term.item(), "shape": shape_term.item()},
+            _per_sample_error(predicted, reference),
+            len(registration),
+        )
+
+
+class ParserTask(Task):
+    """ParserNet for one garment class (eqs. 8-9, 11-14), or the body
+    network `f^B` for "body" (eq. 10 against the clothed input, with the
+    smooth body from the reference β, θ)."""
+
+    defaults = PARSER_WEIGHTS
+
+    def __init__(self, config: TrainConfig, body: BodyModel) -> None:
+        super().__init__(config, body)
+        self.is_body = config.garment_class == "body"
+        self.template = None if self.is_body else template(config.garment_class, body)
+        self._skin: dict[tuple[str, ...], torch.Tensor] = {}
+
+    def build_model(self) -> nn.Module:
+        return ParserNet(self.body, self.template, **self.config.model)
+
+    def _covered(self, classes: tuple[str, ...]) -> torch.Tensor:
+        if classes not in self._skin:
+            covered = np.zeros(self.body.num_vertices, dtype=bool)
+            for name in classes:
+                tpl = template(name, self.body)
+                covered[np.unique(tpl.body_indices[tpl.body_barycentric > 0])] = True
+            rest = self.body.template.detach().cpu().numpy()
+            faces = self.body.faces.cpu().numpy()
+            weights = losses.skin_weights(rest, faces, covered)
+            self._skin[classes] = torch.tensor(weights, dtype=torch.float32)
+        return self._skin[classes]
+
+    def dataset(self, split: str) -> TaskItems:
+        name = None if self.is_body else self.config.garment_class
+        source = SizerDataset(self.config.data, split=split, garment_class=name)
+        self._check_vertices(source, "registration", self.body.num_vertices, "the body model")
+
+        def keys(item: dict[str, Any]) -> dict[str, torch.Tensor]:
+            out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
+            if self.is_body:
+                out["skin_weights"] = self._covered(tuple(sorted(item["garment_classes"])))
+            else:
+                out["garment"] = item["garments"][self.config.garment_class]
+            return out
+
+        limit = self.config.max_samples if split == "train" else 0
+        return TaskItems(source, keys, limit)
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        registration = batch["registration"]
+        w = self.weights
+        if self.is_body:
+            with torch.no_grad():
+                smooth = self.body(batch["betas"], batch["pose"]).vertices
+            out = model(registration, smooth_body=smooth)
+            skin = batch["skin_weights"]
+            vertex = losses.body_geodesic_l1(out.vertices, registration, skin)
+            soft = losses.body_geodesic_l1(out.soft_vertices, registration, skin)
+            regular = losses.weight_regularizer(
+                out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
+            )
+            loss = w["vertex"] * vertex + w["w"] * regular + w["soft"] * soft
+            terms = {
+                "vertex": w["vertex"] * vertex.item(),
+                "w": w["w"] * regular.item(),
+                "soft": w["soft"] * soft.item(),
+            }
+            error = _per_sample_error(out.vertices, batch["body"])
+            return StepResult(loss, terms, error, len(registration))
+        assert self.template is not None
+        target, faces = batch["garment"], self.template.faces
+        out = model(registration)
+        values = {
+            "vertex": losses.vertex_l1(out.vertices, target),
+            "normal": losses.normal_loss(out.vertices, target, faces),
+            "laplacian": losses.laplacian_loss(out.vertices, target, faces),
+            "interp": losses.interpenetration_loss(
+                out.vertices, target, batch["body"], self.body.faces
+            ),
+            "w": losses.weight_regularizer(out.weights, _module(model).neighbours, registration),
+            "soft": losses.vertex_l1(out.soft_vertices, target),
+        }
+        loss = sum((w[name] * value for name, value in values.items()), torch.zeros(()))
+        terms = {name: (w[name] * value).item() for name, value in values.items()}
+        return StepResult(loss, terms, _per_sample_error(out.vertices, target), len(target))
+
+
+class SizerTask(Task):
+    """SizerNet on every (size_in, size_out) pair of one class (eq. 8
+    without the weight term), the body for the interpenetration term being
+    the smooth body of the pair's β, θ."""
+
+    defaults = SIZER_WEIGHTS
+
+    def __init__(self, config: TrainConfig, body: BodyModel) -> None:
+        super().__init__(config, body)
+        self.template = template(config.garment_class, body)
+
+    def build_model(self) -> nn.Module:
+        return SizerNet(self.body, self.template, **self.config.model)
+
+    def dataset(self, split: str) -> TaskItems:
+        source = SizePairs(self.config.data, self.config.garment_class, split=split)
+        self._check_vertices(
+            source, "garment_in", self.template.num_vertices, f"the {self.template.name} template"
+        )
+
+        def keys(item: dict[str, Any]) -> dict[str, torch.Tensor]:
+            out = {k: item[k] for k in ("garment_in", "garment_out", "betas", "pose", "trans")}
+            out["size_in"] = torch.tensor(item["size_in"])
+            out["size_out"] = torch.tensor(item["size_out"])
+            return out
+
+        limit = self.config.max_samples if split == "train" else 0
+        return TaskItems(source, keys, limit)
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        betas, pose, trans = batch["betas"], batch["pose"], batch["trans"]
+        target, faces = batch["garment_out"], self.template.faces
+        predicted = model(
+            batch["garment_in"], betas, batch["size_in"], batch["size_out"], pose, trans
+        )
+        with torch.no_grad():
+            smooth = self.body(betas, pose, trans=trans).vertices
+        values = {
+            "vertex": losses.vertex_l1(predicted, target),
+            "normal": losses.normal_loss(predicted, target, faces),
+            "laplacian": losses.laplacian_loss(predicted, target, faces),
+            "interp": losses.interpenetration_loss(predicted, target, smooth, self.body.faces),
+        }
+        w = self.weights
+        loss = sum((w[name] * value for name, value in values.items()), torch.zeros(()))
+        terms = {name: (w[name] * value).item() for name, value in values.items()}
+        return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
+
+
+def _module(model: nn.Module) -> Any:
+    """The network inside a DistributedDataParallel wrapper (or itself)."""
+    return model.module if isinstance(model, nn.parallel.DistributedDataParallel) else model
+
+
+def make_task(config: TrainConfig, body: BodyModel) -> Task:
+    tasks: dict[str, type[Task]] = {
+        "poseshape": PoseShapeTask,
+        "parser": ParserTask,
+        "sizer": SizerTask,
+    }
+    return tasks[config.task](config, body)

@@ -1,0 +1,194 @@
+"""The training loop on the tiny preset: losses go down, logs and
+checkpoints are written, a resumed run equals an uninterrupted one, two
+DDP processes equal one, and bad configs or checkpoints are refused."""
+
+from __future__ import annotations
+
+import csv
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from sizer.data import SampleEntry, write_manifest, write_sample
+from sizer.training import load_checkpoint, load_config, train
+from sizer.training.cli import main, preset_path
+
+ROOT = Path(__file__).parents[1]
+
+
+@pytest.mark.parametrize(
+    ("task", "garment_class"),
+    [
+        ("parser", "t-shirt"),
+        ("parser", "shorts"),
+        ("parser", "body"),
+        ("sizer", "t-shirt"),
+        ("poseshape", ""),
+    ],
+)
+def test_training_lowers_the_loss(
+    tiny_dataset: Path, tmp_path: Path, task: str, garment_class: str
+) -> None:
+    config = load_config(
+        preset_path(f"{task}-smoke"),
+        data=str(tiny_dataset),
+        out=str(tmp_path),
+        garment_class=garment_class,
+        epochs=8,
+    )
+    result = train(config)
+    train_rows = [row for row in result.metrics if row.split == "train"]
+    assert [row.epoch for row in train_rows] == list(range(8))
+    losses = [row.loss for row in train_rows]
+    assert losses[-1] < losses[0], losses
+    if task != "parser":
+        # ParserNet leaves its exact cut-out start gradually (its softmax
+        # branch learns first); the others move at once.
+        assert losses[-1] < 0.9 * losses[0], losses
+    with open(tmp_path / "metrics.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {"epoch", "split", "loss", "v_err_mm"} <= set(rows[0])
+    assert [(r["epoch"], r["split"]) for r in rows[:2]] == [("0", "train"), ("0", "test")]
+    assert float(rows[-1]["v_err_mm"]) > 0
+    assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+    checkpoint = load_checkpoint(tmp_path / "checkpoint.pt")
+    assert checkpoint["epoch"] == 7
+    assert checkpoint["config"]["task"] == task
+
+
+def test_resume_equals_an_uninterrupted_run(tiny_dataset: Path, tmp_path: Path) -> None:
+    def config(out: Path, epochs: int) -> object:
+        return load_config(
+            preset_path("sizer-smoke"),
+            data=str(tiny_dataset),
+            out=str(out),
+            garment_class="t-shirt",
+            epochs=epochs,
+        )
+
+    whole = train(config(tmp_path / "whole", 3))  # type: ignore[arg-type]
+    # "Killed" after epoch 0: its last checkpoint is all that is left.
+    train(config(tmp_path / "parts", 1))  # type: ignore[arg-type]
+    (tmp_path / "parts" / "metrics.csv").write_text("epoch,split\n0,train\n")  # a torn log
+    resumed = train(config(tmp_path / "parts", 3), resume=True)  # type: ignore[arg-type]
+    for name, value in whole.model.state_dict().items():
+        assert torch.equal(value, resumed.model.state_dict()[name]), name
+    assert resumed.metrics == whole.metrics
+    assert (tmp_path / "parts" / "metrics.csv").read_text() == (
+        tmp_path / "whole" / "metrics.csv"
+    ).read_text()
+
+
+def test_a_checkpoint_from_another_model_is_refused(tiny_dataset: Path, tmp_path: Path) -> None:
+    base = {"data": str(tiny_dataset), "out": str(tmp_path), "epochs": 1}
+    train(load_config(preset_path("parser-smoke"), garment_class="t-shirt", **base))
+    with pytest.raises(
+        ValueError,
+        match="checkpoint is for garment_class 't-shirt', but this run's garment_class is 'shorts'",
+    ):
+        train(load_config(preset_path("parser-smoke"), garment_class="shorts", **base), resume=True)
+    with pytest.raises(ValueError, match="checkpoint is for model"):
+        train(
+            load_config(
+                preset_path("parser-smoke"), garment_class="t-shirt", model={"hidden": 16}, **base
+            ),
+            resume=True,
+        )
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def test_two_ddp_processes_equal_one(tiny_dataset: Path, tmp_path: Path) -> None:
+    arguments = [
+        "--data",
+        str(tiny_dataset),
+        "--preset",
+        "parser-smoke",
+        "--garment-class",
+        "t-shirt",
+        "--epochs",
+        "1",
+    ]
+    assert main("parser", [*arguments, "--out", str(tmp_path / "one")]) == 0
+    environment = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--nproc_per_node",
+            "2",
+            "--master_port",
+            str(free_port()),
+            str(ROOT / "training" / "train_parser.py"),
+            *arguments,
+            "--out",
+            str(tmp_path / "two"),
+        ],
+        check=True,
+        env=environment,
+        capture_output=True,
+    )
+    one = load_checkpoint(tmp_path / "one" / "checkpoint.pt")
+    two = load_checkpoint(tmp_path / "two" / "checkpoint.pt")
+    # The same samples in every step, split over two ranks whose gradients
+    # DDP averages: the same updates up to float summation order.
+    for name, value in one["model"].items():
+        torch.testing.assert_close(two["model"][name], value, atol=1e-6, rtol=1e-4)
+    assert two["metrics"][0]["loss"] == pytest.approx(one["metrics"][0]["loss"], rel=1e-5)
+
+
+def test_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="task: expected one of"):
+        load_config(task="fitting", data="d", out="o")
+    with pytest.raises(ValueError, match="needs a garment_class"):
+        load_config(task="parser", data="d", out="o")
+    with pytest.raises(ValueError, match="unknown preset 'huge'"):
+        preset_path("huge")
+    bad = tmp_path / "bad.toml"
+    bad.write_text('task = "parser"\nepoch = 3\n')
+    with pytest.raises(ValueError, match=r"unknown keys \['epoch'\]"):
+        load_config(bad)
+    with pytest.raises(ValueError, match=r"weights: unknown terms \['volume'\]"):
+        train(
+            load_config(
+                task="sizer",
+                garment_class="t-shirt",
+                data="d",
+                out=str(tmp_path),
+                weights={"volume": 1.0},
+            )
+        )
+    # A dataset made for another body model: its vertex count is named.
+    entry = SampleEntry(
+        id="a", subject="s0", garments={"t-shirt": "M"}, split="train", file="samples/a.npz", seed=0
+    )
+    arrays = {
+        "registration": np.zeros((6890, 3), np.float32),
+        "body": np.zeros((6890, 3), np.float32),
+        "betas": np.zeros(10),
+        "pose": np.zeros((24, 3)),
+        "trans": np.zeros(3),
+        "garment/t-shirt": np.zeros((10, 3), np.float32),
+    }
+    write_sample(tmp_path / "smpl", entry, arrays)  # type: ignore[arg-type]
+    write_manifest(tmp_path / "smpl", "smpl", {}, [entry])
+    config = load_config(
+        preset_path("poseshape-smoke"), data=str(tmp_path / "smpl"), out=str(tmp_path / "run")
+    )
+    with pytest.raises(ValueError, match="registration has 6890 vertices, the body model 13348"):
+        train(config)
+    status = main(
+        "parser", ["--data", "d", "--out", "o", "--garment-class", "t-shirt", "--preset", "huge"]
+    )
+    assert status == 2
