@@ -211,3 +211,37 @@ def test_weight_regularizer() -> None:
     assert torch.autograd.gradcheck(
         lambda w: losses.weight_regularizer(w, neighbours, mesh), (weights,)
     )
+
+
+def test_pose_and_shape_losses() -> None:
+    from sizer import body
+
+    model = body.load("default", dtype="float64")
+    rng = np.random.default_rng(10)
+    betas = torch.tensor(rng.normal(size=(2, model.num_betas)))
+    pose = torch.tensor(rng.normal(0, 0.1, (2, model.num_joints, 3)))
+    predicted_pose = pose + torch.tensor(rng.normal(0, 0.05, pose.shape))
+    predicted_betas = betas + torch.tensor(rng.normal(0, 0.3, betas.shape))
+    registration = model(betas, pose).vertices + 0.01
+    expected_pose = np.mean(
+        [((predicted_pose[b] - pose[b]) ** 2).sum().item() for b in range(2)]
+    ) + 0.5 * np.mean(
+        np.linalg.norm((model(betas, predicted_pose).vertices - registration).numpy(), axis=-1)
+    )
+    value = losses.pose_loss(model, predicted_pose, pose, betas, registration, 1.0, 0.5)
+    assert value.item() == pytest.approx(expected_pose)
+    sigmas = np.sqrt((model.shapedirs.numpy() ** 2).sum(axis=1).mean(axis=0))
+    expected_shape = 2.0 * np.mean(
+        [(sigmas * (predicted_betas[b] - betas[b]).numpy() ** 2).sum() for b in range(2)]
+    ) + np.mean(
+        np.linalg.norm((model(predicted_betas, pose).vertices - registration).numpy(), axis=-1)
+    )
+    value = losses.shape_loss(model, predicted_betas, betas, pose, registration, 2.0, 1.0)
+    assert value.item() == pytest.approx(expected_shape)
+    # At the reference parameters and an unclothed input, both are zero.
+    exact = model(betas, pose).vertices
+    assert losses.pose_loss(model, pose, pose, betas, exact).item() == pytest.approx(0, abs=1e-9)
+    few = predicted_betas.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(
+        lambda b: losses.shape_loss(model, b, betas, pose, registration), (few,), atol=1e-5
+    )
