@@ -5,7 +5,8 @@ A plan is a deterministic function of the preset and the seed: subjects
 from the body model's shape distribution (small pose jitter around the
 A-pose), each wearing outfits of an upper and a lower garment in two or
 three consecutive sizes. The held-out split follows the paper: all samples
-of unseen subjects, plus one size of every (subject, class) of the others.
+of unseen subjects, plus one size of some outfits of the others (unseen
+sizes of seen subjects).
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ class Preset:
     sizes: how many consecutive sizes each outfit comes in (2 or 3 each,
         drawn, when a tuple).
     test_subjects: share of subjects held out entirely.
+    test_sizes: share of the other subjects' outfits that hold one size
+        out (the paper's "unseen garment size for seen subjects").
     scans: whether samples get a scan-like mesh (`scan/vertices`,
         `scan/faces`, about 0.7 MB each).
     """
@@ -74,6 +77,7 @@ class Preset:
     lower: tuple[str, ...]
     sizes: tuple[int, ...]
     test_subjects: float
+    test_sizes: float
     scans: bool = False
     settings: DrapeSettings = FAST
 
@@ -86,6 +90,7 @@ PRESETS = {
         lower=("shorts",),
         sizes=(3,),
         test_subjects=0.34,
+        test_sizes=1.0,
         scans=True,
     ),
     "full": Preset(
@@ -95,6 +100,7 @@ PRESETS = {
         lower=tuple(c for c in GARMENT_CLASSES if spec(c).layer == "lower"),
         sizes=(2, 3),
         test_subjects=0.1,
+        test_sizes=0.25,
     ),
 }
 
@@ -109,6 +115,7 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
     """Every sample of a preset, in a fixed order, from `seed`."""
     rules = _preset(preset)
     rng = np.random.default_rng(seed)
+    split_rng = np.random.default_rng([seed, 1])
     betas = body.sample_betas(rules.subjects, seed=seed).double().cpu().numpy()
     held_out_subjects = set(
         rng.permutation(rules.subjects)[
@@ -128,9 +135,12 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
             first = int(rng.integers(0, len(SIZES) - count + 1))
             sizes = SIZES[first : first + count]
             held_out_size = sizes[int(rng.integers(count))]
+            # A stream of its own, so the split leaves every other draw
+            # (and so every sample) as it is.
+            holds_size_out = split_rng.random() < rules.test_sizes
             for size in sizes:
                 garments = {upper: size, lower: size}
-                test = index in held_out_subjects or size == held_out_size
+                test = index in held_out_subjects or (holds_size_out and size == held_out_size)
                 sample_id = f"{subject}_{upper}-{size}_{lower}-{size}"
                 sample_seed = int(rng.integers(2**31))
                 entry = SampleEntry(
