@@ -137,6 +137,8 @@ def test_grading_and_plans() -> None:
     assert 1500 < len(first) < 2200
     assert {name for e in first for name in e.garments} == set(garments.GARMENT_CLASSES)
     assert not [e.id for e in first if {"coat", "skirt"} <= set(e.garments)]
+    # About a fifth held out, as the paper's 40 scans per class.
+    assert 0.15 < sum(e.split == "test" for e in first) / len(first) < 0.25
 
 
 def test_data_card(tiny: Path, tmp_path: Path) -> None:
