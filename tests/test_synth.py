@@ -158,12 +158,8 @@ def test_data_card(tiny: Path, tmp_path: Path) -> None:
     assert card.seconds_per_sample is not None
     assert card.seconds_per_sample > 0
     out = tmp_path / "card.md"
-    result = subprocess.run(
-        [sys.executable, "-m", "sizer", "data", "card", str(tiny), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+    result = sizer_cli("data", "card", str(tiny), "--out", str(out))
+    assert result.returncode == 0, result.stderr
     assert result.stdout == out.read_text() == card.to_markdown()
     assert "| t-shirt |" in result.stdout
     # A damaged sample is an error naming it, never a card without it.
@@ -187,6 +183,12 @@ def test_body_model_without_head_labels_is_refused() -> None:
         dress(model, dataclasses.replace(outfit, garments={"t-shirt": "M", "polo": "M"}))
 
 
+def sizer_cli(*arguments: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "sizer", *arguments], capture_output=True, text=True, check=False
+    )
+
+
 def test_bad_input(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown preset 'huge'"):
         synthesize(tmp_path, "huge")
@@ -194,42 +196,12 @@ def test_bad_input(tmp_path: Path) -> None:
         synthesize(tmp_path, "tiny", shard=(3, 3))
     with pytest.raises(ValueError, match="size: expected one of"):
         scale_factors("t-shirt", "XXL", 1.0, 1.0)
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sizer",
-            "data",
-            "synth",
-            "--preset",
-            "tiny",
-            "--out",
-            str(tmp_path),
-            "--shard",
-            "2/2",
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
+    result = sizer_cli(
+        "data", "synth", "--preset", "tiny", "--out", str(tmp_path), "--shard", "2/2"
     )
     assert result.returncode == 2
     assert "expected 0 <= i < n" in result.stderr
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sizer",
-            "data",
-            "synth",
-            "--preset",
-            "huge",
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    result = sizer_cli("data", "synth", "--preset", "huge", "--out", str(tmp_path))
     assert result.returncode == 2
     assert "unknown preset 'huge'" in result.stderr
     assert "Traceback" not in result.stderr
