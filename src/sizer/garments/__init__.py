@@ -2,15 +2,22 @@
 surface (the skirt as its own mesh), and the garment function of eq. 3."""
 
 from sizer.garments.classes import GARMENT_CLASSES, GarmentSpec, spec
-from sizer.garments.garment import garment_offsets, garment_vertices
+from sizer.garments.garment import (
+    GarmentFrame,
+    garment_frame,
+    garment_offsets,
+    garment_vertices,
+)
 from sizer.garments.template import EDGE_LENGTH, NEIGHBOURHOOD, GarmentTemplate, template
 
 __all__ = [
     "EDGE_LENGTH",
     "GARMENT_CLASSES",
     "NEIGHBOURHOOD",
+    "GarmentFrame",
     "GarmentSpec",
     "GarmentTemplate",
+    "garment_frame",
     "garment_offsets",
     "garment_vertices",
     "spec",

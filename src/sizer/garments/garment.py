@@ -12,25 +12,54 @@ from sizer.body import BodyModel, lbs
 from sizer.garments.template import GarmentTemplate
 from sizer.geometry import torch_gather_sum
 
-__all__ = ["garment_offsets", "garment_vertices"]
+__all__ = ["GarmentFrame", "garment_frame", "garment_offsets", "garment_vertices"]
 
 
 @dataclass(frozen=True)
-class _Frame:
-    rest: torch.Tensor  # (B, m, 3) T^g before offsets
-    blended: torch.Tensor  # (B, m, 4, 4) per-vertex skinning transforms
-    trans: torch.Tensor  # (B, 3)
+class GarmentFrame:
+    """A template on one batch of bodies (shape, pose, translation): where
+    each garment vertex rests and how it is skinned. `pose` and `unpose`
+    map offsets `D^g` to garment vertices and back, so code doing both
+    skins the body once.
+
+    Attributes:
+        rest: (B, m, 3) `T^g` before offsets (`body_weights · T(β, θ, 0)`
+            plus the template's rest offsets).
+        blended: (B, m, 4, 4) each vertex's blended skinning transform.
+        trans: (B, 3).
+    """
+
+    rest: torch.Tensor
+    blended: torch.Tensor
+    trans: torch.Tensor
+
+    def pose(self, offsets: torch.Tensor | None = None) -> torch.Tensor:
+        """`G(β, θ, D^g)` (B, m, 3) for offsets (B, m, 3) (None: zero)."""
+        rest = self.rest if offsets is None else self.rest + offsets.to(self.rest)
+        posed = torch.einsum("bmrc,bmc->bmr", self.blended[..., :3, :3], rest)
+        return posed + self.blended[..., :3, 3] + self.trans.unsqueeze(1)
+
+    def unpose(self, garment: torch.Tensor) -> torch.Tensor:
+        """The offsets `D^g` (B, m, 3) with `pose(D^g) == garment`."""
+        local = garment.to(self.rest) - self.trans.unsqueeze(1) - self.blended[..., :3, 3]
+        unposed: torch.Tensor = torch.linalg.solve(
+            self.blended[..., :3, :3], local.unsqueeze(-1)
+        ).squeeze(-1)
+        return unposed - self.rest
 
 
-def _frame(
+def garment_frame(
     body: BodyModel,
     template: GarmentTemplate,
-    betas: torch.Tensor | None,
-    pose: torch.Tensor | None,
-    trans: torch.Tensor | None,
-    garment: torch.Tensor | None,
-    garment_name: str,
-) -> _Frame:
+    betas: torch.Tensor | None = None,
+    pose: torch.Tensor | None = None,
+    trans: torch.Tensor | None = None,
+    garment: torch.Tensor | None = None,
+    garment_name: str = "garment",
+) -> GarmentFrame:
+    """The template's `GarmentFrame` on the bodies `betas`, `pose`, `trans`
+    (as for `BodyModel`; left out: zero). `garment`, when given, is only
+    checked against the batch and the template (named `garment_name`)."""
     if template.num_body_vertices != body.num_vertices:
         raise ValueError(
             f"template {template.name!r} was cut from a body with {template.num_body_vertices} "
@@ -71,7 +100,7 @@ def _frame(
     rest = rest + torch.tensor(template.rest_offsets, dtype=dtype, device=device)
     skinning = torch.tensor(template.skinning_weights, dtype=dtype, device=device)
     blended = torch.einsum("mj,bjrc->bmrc", skinning, skinned.transforms)  # (B, m, 4, 4)
-    return _Frame(rest, blended, trans.to(dtype=dtype, device=device))
+    return GarmentFrame(rest, blended, trans.to(dtype=dtype, device=device))
 
 
 def garment_vertices(
@@ -90,12 +119,8 @@ def garment_vertices(
     (B, m_g, 3). At zero offsets this is `body_weights` applied to the
     posed body (exactly for garments that are body subsets).
     """
-    frame = _frame(body, template, betas, pose, trans, garment_offsets, "garment_offsets")
-    rest = frame.rest
-    if garment_offsets is not None:
-        rest = rest + garment_offsets.to(rest)
-    posed = torch.einsum("bmrc,bmc->bmr", frame.blended[..., :3, :3], rest)
-    return posed + frame.blended[..., :3, 3] + frame.trans.unsqueeze(1)
+    frame = garment_frame(body, template, betas, pose, trans, garment_offsets, "garment_offsets")
+    return frame.pose(garment_offsets)
 
 
 def garment_offsets(
@@ -109,9 +134,4 @@ def garment_offsets(
     """The inverse of `garment_vertices`: the offsets `D^g` (B, m_g, 3) for
     which `G(β, θ, D^g)` is `garment` (B, m_g, 3), by undoing each vertex's
     blended skinning transform. Differentiable."""
-    frame = _frame(body, template, betas, pose, trans, garment, "garment")
-    local = garment.to(frame.rest) - frame.trans.unsqueeze(1) - frame.blended[..., :3, 3]
-    unposed: torch.Tensor = torch.linalg.solve(
-        frame.blended[..., :3, :3], local.unsqueeze(-1)
-    ).squeeze(-1)
-    return unposed - frame.rest
+    return garment_frame(body, template, betas, pose, trans, garment).unpose(garment)

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from sizer.body import BodyModel
-from sizer.garments import GarmentTemplate, garment_offsets, garment_vertices
+from sizer.garments import GarmentTemplate, garment_frame, garment_vertices
 from sizer.models.features import size_one_hot, vertex_normals, zero_linear
 
 __all__ = ["SizerNet"]
@@ -99,8 +99,8 @@ class SizerNet(nn.Module):
         for name, sizes in (("size_in", size_in), ("size_out", size_out)):
             if sizes.shape != (batch,):
                 raise ValueError(f"{name}: expected ({batch},), got {tuple(sizes.shape)}")
-        offsets_in = garment_offsets(self._body, self.template, garment, betas, pose, trans)
-        offsets_in = offsets_in.to(garment.dtype)  # (B, m, 3)
+        frame = garment_frame(self._body, self.template, betas, pose, trans, garment)
+        offsets_in = frame.unpose(garment).to(garment.dtype)  # (B, m, 3)
         positions = self.rest_frame.to(garment).expand(batch, -1, -1)  # (B, m, 6)
         local = self.encoder_points(torch.cat([offsets_in, positions], dim=-1))  # (B, m, H)
         code = self.encoder_code(local.amax(dim=1))  # (B, d)
@@ -111,6 +111,4 @@ class SizerNet(nn.Module):
                 [positions, conditions[:, None].expand(-1, self.num_vertices, -1), local], dim=-1
             )
         )  # (B, m, 3)
-        return garment_vertices(
-            self._body, self.template, betas, pose, trans, garment_offsets=offsets_in + decoded
-        ).to(garment.dtype)
+        return frame.pose(offsets_in + decoded).to(garment.dtype)
