@@ -8,14 +8,17 @@ Public API, re-exported here:
 - `sizer.viz`: headless PNG renders.
 - `sizer.data`: the dataset format, `SizerDataset`, `SizePairs`,
   `synthesize`, readers for the released SIZER files.
-- `sizer.losses`: the training losses (eqs. 9-14).
+- `sizer.losses`: the training losses (eqs. 4-5, 9-14).
+- `sizer.models`, `sizer.training`: the networks and their training.
+- `sizer.metrics`: `v_err`, `a_err`, `penetration_rate`, `mean_gap`;
+  `sizer.baselines`: the paper's resizing baselines.
 - `sizer.geometry`: `MeshBVH`, `closest_points`, `signed_distances`,
   `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
   `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
   `geodesic_knn`.
 """
 
-from sizer import body, data, garments, geometry, io, losses, viz
+from sizer import baselines, body, data, garments, geometry, io, losses, metrics, viz
 from sizer._core import __version__
 from sizer.geometry import (
     ClosestPoints,
@@ -42,6 +45,7 @@ __all__ = [
     "Mesh",
     "MeshBVH",
     "__version__",
+    "baselines",
     "body",
     "closest_points",
     "data",
@@ -55,6 +59,7 @@ __all__ = [
     "load_mesh",
     "losses",
     "mesh_edges",
+    "metrics",
     "save_mesh",
     "signed_distances",
     "surface_area",
