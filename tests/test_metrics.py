@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from sizer import body, garments, metrics
-from sizer.baselines import LinearScaling, average_prediction, error_margin
+from sizer.baselines import LassoParser, LinearScaling, average_prediction, error_margin
 from sizer.geometry import uv_sphere
 
 
@@ -98,3 +98,32 @@ def test_linear_scaling_recovers_a_scaling(
         fitted.predict(bodies[3], "M", "XXL")
     with pytest.raises(ValueError, match=r"expected \(4767, 3\) for the t-shirt template"):
         fitted.predict(bodies[3][:10], "M", "L")
+
+
+def test_lasso_parser_recovers_a_sparse_combination(
+    shirt: tuple[body.BodyModel, garments.GarmentTemplate],
+) -> None:
+    model, template = shirt
+    neighbours = template.neighbourhoods
+    with torch.no_grad():
+        poses = 0.1 * torch.randn(
+            25, model.num_joints, 3, generator=torch.Generator().manual_seed(0)
+        )
+        meshes = model(model.sample_betas(25, seed=5), poses).vertices.double().numpy()
+    # Ground truth: each garment vertex 0.7 of its anchor, 0.3 of its 4th neighbour.
+    truth = np.zeros(neighbours.shape)
+    truth[:, 0], truth[:, 3] = 0.7, 0.3
+    garments_of = np.einsum("ik,nikc->nic", truth, meshes[:, neighbours])
+    pairs = list(zip(meshes[:24], garments_of[:24], strict=True))
+    fitted = LassoParser.fit(template, pairs, alpha=1e-9, iterations=100)
+    # Held out: the linear model generalises to a new shape and pose.
+    assert metrics.v_err(fitted.predict(meshes[24]), garments_of[24]) < 0.5
+    batch = fitted.predict(meshes[22:])
+    assert batch.shape == (3, template.num_vertices, 3)
+    # A larger L1 weight gives sparser rows.
+    sparse = LassoParser.fit(template, pairs, alpha=1e-3, iterations=20)
+    assert (np.abs(sparse.weights) > 1e-9).sum() < (np.abs(fitted.weights) > 1e-9).sum()
+    with pytest.raises(ValueError, match="no training pairs"):
+        LassoParser.fit(template, [])
+    with pytest.raises(ValueError, match=r"expected \(\.\.\., 13348, 3\)"):
+        fitted.predict(meshes[0][:100])
