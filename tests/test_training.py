@@ -192,3 +192,26 @@ def test_bad_input(tmp_path: Path) -> None:
         "parser", ["--data", "d", "--out", "o", "--garment-class", "t-shirt", "--preset", "huge"]
     )
     assert status == 2
+
+
+def test_fc_baseline_starts_at_the_template_and_trains(tiny_dataset: Path, tmp_path: Path) -> None:
+    from sizer import body, garments
+    from sizer.baselines import FCParser
+
+    model = body.load("default")
+    template = garments.template("t-shirt", model)
+    betas, pose = model.sample_betas(2, seed=1), torch.zeros(2, model.num_joints, 3)
+    with torch.no_grad():
+        start = FCParser(model, template, hidden=8)(model(betas, pose).vertices, betas, pose)
+    expected = garments.garment_vertices(model, template, betas, pose)
+    torch.testing.assert_close(start, expected)
+    config = load_config(
+        preset_path("parser-smoke"),
+        data=str(tiny_dataset),
+        out=str(tmp_path),
+        garment_class="t-shirt",
+        model={"arch": "fc"},
+        epochs=6,
+    )
+    losses = [row.loss for row in train(config).metrics if row.split == "train"]
+    assert losses[-1] < 0.9 * losses[0], losses

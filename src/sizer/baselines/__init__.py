@@ -1,6 +1,7 @@
-"""The paper's baselines: linear parsing (Table 1) and resizing (Table 2)."""
+"""The paper's baselines: linear and FC parsing (Table 1), resizing (Table 2)."""
 
+from sizer.baselines.fc import FCParser
 from sizer.baselines.parsing import LassoParser
 from sizer.baselines.resizing import LinearScaling, average_prediction, error_margin
 
-__all__ = ["LassoParser", "LinearScaling", "average_prediction", "error_margin"]
+__all__ = ["FCParser", "LassoParser", "LinearScaling", "average_prediction", "error_margin"]

@@ -13,6 +13,7 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from sizer import losses
+from sizer.baselines.fc import FCParser
 from sizer.body import BodyModel
 from sizer.data import SizePairs, SizerDataset
 from sizer.garments import template
@@ -185,7 +186,17 @@ class ParserTask(Task):
         self.template = None if self.is_body else template(config.garment_class, body)
         self._skin: dict[tuple[str, ...], torch.Tensor] = {}
 
+    @property
+    def is_fc(self) -> bool:
+        """The FC baseline (`model.arch = "fc"`): D^g directly, no W."""
+        return self.config.model.get("arch") == "fc"
+
     def build_model(self) -> nn.Module:
+        if self.is_fc:
+            if self.template is None:
+                raise ValueError("the FC baseline parses garments, not the body")
+            options = {k: v for k, v in self.config.model.items() if k != "arch"}
+            return FCParser(self.body, self.template, **options)
         return ParserNet(self.body, self.template, **self.config.model)
 
     def _covered(self, classes: tuple[str, ...]) -> torch.Tensor:
@@ -239,20 +250,26 @@ class ParserTask(Task):
             return StepResult(loss, terms, error, len(registration))
         assert self.template is not None
         target, faces = batch["garment"], self.template.faces
-        out = model(registration)
+        if self.is_fc:
+            predicted = model(registration, batch["betas"], batch["pose"])
+        else:
+            out = model(registration)
+            predicted = out.vertices
         values = {
-            "vertex": losses.vertex_l1(out.vertices, target),
-            "normal": losses.normal_loss(out.vertices, target, faces),
-            "laplacian": losses.laplacian_loss(out.vertices, target, faces),
+            "vertex": losses.vertex_l1(predicted, target),
+            "normal": losses.normal_loss(predicted, target, faces),
+            "laplacian": losses.laplacian_loss(predicted, target, faces),
             "interp": losses.interpenetration_loss(
-                out.vertices, target, batch["body"], self.body.faces
+                predicted, target, batch["body"], self.body.faces
             ),
-            "w": losses.weight_regularizer(out.weights, _module(model).neighbours, registration),
-            "soft": losses.vertex_l1(out.soft_vertices, target),
         }
+        if not self.is_fc:
+            neighbours = _module(model).neighbours
+            values["w"] = losses.weight_regularizer(out.weights, neighbours, registration)
+            values["soft"] = losses.vertex_l1(out.soft_vertices, target)
         loss = sum((w[name] * value for name, value in values.items()), torch.zeros(()))
         terms = {name: (w[name] * value).item() for name, value in values.items()}
-        return StepResult(loss, terms, _per_sample_error(out.vertices, target), len(target))
+        return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
 
 
 class SizerTask(Task):
