@@ -5,7 +5,8 @@ Public API, re-exported here:
 - `sizer.io`: `Mesh`, `load_mesh`, `save_mesh` (OBJ, PLY).
 - `sizer.body`: `BodyModel`, `load` (the embedded default, SMPL files).
 - `sizer.garments`: `GARMENT_CLASSES`, `template`, `garment_vertices`.
-- `sizer.viz`: headless PNG renders.
+- `sizer.viz`: headless PNG renders; `sizer.viewer`: a self-contained
+  interactive HTML viewer and the heat-map colours.
 - `sizer.data`: the dataset format, `SizerDataset`, `SizePairs`,
   `synthesize`, readers for the released SIZER files.
 - `sizer.losses`: the training losses (eqs. 4-5, 9-14).
@@ -18,7 +19,18 @@ Public API, re-exported here:
   `geodesic_knn`.
 """
 
-from sizer import baselines, body, data, garments, geometry, io, losses, metrics, viz
+from sizer import (
+    baselines,
+    body,
+    data,
+    garments,
+    geometry,
+    io,
+    losses,
+    metrics,
+    viewer,
+    viz,
+)
 from sizer._core import __version__
 from sizer.geometry import (
     ClosestPoints,
@@ -65,5 +77,6 @@ __all__ = [
     "surface_area",
     "vertex_error",
     "vertex_normals",
+    "viewer",
     "viz",
 ]

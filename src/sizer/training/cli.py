@@ -5,7 +5,8 @@
         [--batch-size B] [--lr LR] [--seed S] [--device auto|cpu|cuda]
 
 Presets are TOML files shipped in `sizer/training/presets/`: NAME is
-`<task>` (the default), `<task>-smoke` or, for ParserNet, `parser-dense`.
+`<task>` (the default), `<task>-smoke` or, for ParserNet, `parser-dense`
+and `parser-fc` (the FC baseline).
 Run under `torchrun --nproc_per_node N` for data-parallel training.
 """
 
