@@ -52,3 +52,20 @@ def test_bad_input() -> None:
         viz.render([(vertices, faces)], view="top")
     with pytest.raises(ValueError, match="nothing to draw"):
         viz.render([])
+
+
+def test_heatmap_sheet(tmp_path: Path) -> None:
+    vertices, faces = uv_sphere(12, 16, radius=0.3)
+    values = 10.0 * (vertices[:, 2] - vertices[:, 2].min())  # grows upwards
+    path = tmp_path / "heat.png"
+    viz.save_heatmap(
+        path, vertices, faces, values, "change (mm)", views=("front", "side"), size=128
+    )
+    sheet = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    assert sheet.shape == (128 + 40, 2 * 128, 3)
+    # The top of the sphere wears the yellow high end of the ramp, the bottom
+    # its purple low end (shading scales the channels alike, not their order).
+    front = sheet[:128, :128]
+    top, bottom = front[22:32, 59:69].reshape(-1, 3), front[96:106, 59:69].reshape(-1, 3)
+    assert (top[:, 1] - top[:, 2]).mean() > 60
+    assert (bottom[:, 2] - bottom[:, 1]).mean() > 0

@@ -19,7 +19,7 @@ from PIL import Image, ImageDraw
 from sizer import _arrays
 from sizer.geometry import vertex_normals
 
-__all__ = ["VIEWS", "Layer", "render", "save_views"]
+__all__ = ["VIEWS", "Layer", "render", "save_heatmap", "save_views"]
 
 # Camera directions (from the subject towards the camera) for a Z-up body
 # facing -Y, with the image's "right" axis.
@@ -133,4 +133,42 @@ def save_views(
     sheet = Image.new("RGB", (size * len(images), size), (255, 255, 255))
     for index, image in enumerate(images):
         sheet.paste(image, (index * size, 0))
+    sheet.save(os.fspath(path))
+
+
+def save_heatmap(
+    path: str | os.PathLike[str],
+    vertices: Any,
+    faces: Any,
+    values: Any,
+    label: str,
+    vmax: float | None = None,
+    context: Sequence[Layer | tuple[Any, Any]] = (),
+    views: Sequence[str] = ("front", "side", "back"),
+    size: int = 512,
+) -> None:
+    """A heat map of per-vertex `values` (V,) (e.g. the change between two
+    sizes, in mm) on a mesh, with grey `context` meshes behind it, several
+    views side by side and a colour bar from 0 to `vmax` named `label`."""
+    from sizer.viewer import heat_colors
+
+    scalars = np.asarray(values, dtype=np.float64)
+    top = float(scalars.max()) if vmax is None else float(vmax)
+    layers = [*context, Layer(vertices, faces, heat_colors(scalars, top), inflate=0.002)]
+    prepared = [_layer(layer) for layer in layers]
+    stacked = np.concatenate([layer.vertices for layer in prepared])
+    bounds = (stacked.min(0), stacked.max(0))
+    images = [render(prepared, view, size, bounds=bounds) for view in views]
+    bar = 40
+    sheet = Image.new("RGB", (size * len(images), size + bar), (255, 255, 255))
+    for index, image in enumerate(images):
+        sheet.paste(image, (index * size, 0))
+    width = sheet.width - 160
+    ramp = (heat_colors(np.linspace(0.0, 1.0, width), 1.0) * 255).astype(np.uint8)
+    strip = Image.fromarray(np.repeat(ramp[None], 12, axis=0))
+    sheet.paste(strip, (80, size + 4))
+    draw = ImageDraw.Draw(sheet)
+    draw.text((8, size + 4), "0", fill=(0, 0, 0))
+    draw.text((width + 88, size + 4), f"{top:.3g}", fill=(0, 0, 0))
+    draw.text((80, size + 20), label, fill=(0, 0, 0))
     sheet.save(os.fspath(path))
