@@ -1,0 +1,54 @@
+"""Table 2 on the tiny preset: the baselines score as their definitions
+say, and an untrained SizerNet (which starts at the identity) scores as the
+error margin."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sizer import body, garments, metrics
+from sizer.data import SizerDataset
+from sizer.evaluation import resizing_markdown, resizing_table
+from sizer.models import SizerNet
+
+
+def test_resizing_table(tiny_dataset: Path) -> None:
+    model = body.load("default")
+    net = SizerNet(model, garments.template("t-shirt", model), hidden=16)
+    rows = {
+        row.garment_class: row
+        for row in resizing_table(tiny_dataset, model, sizer_nets={"t-shirt": net})
+    }
+    assert sorted(rows) == ["shorts", "t-shirt"]
+    # Independent reference: every (other size -> held-out size) pair.
+    dataset = SizerDataset(tiny_dataset)
+    by_subject: dict[str, dict[str, tuple[np.ndarray, str]]] = defaultdict(dict)
+    for index in range(len(dataset)):
+        item = dataset[index]
+        entry = dataset.entries[index]
+        by_subject[item["subject"]][item["sizes"]["t-shirt"]] = (
+            item["garments"]["t-shirt"].double().numpy(),
+            entry.split,
+        )
+    margins, averages = [], []
+    for sizes in by_subject.values():
+        for size_out, (target, split) in sizes.items():
+            if split != "test":
+                continue
+            others = [g for s, (g, _) in sizes.items() if s != size_out]
+            for source in others:
+                margins.append(float(metrics.v_err(source, target)))
+                averages.append(float(metrics.v_err(np.mean(others, axis=0), target)))
+    shirt = rows["t-shirt"]
+    assert shirt.pairs == len(margins)
+    assert shirt.scores["error margin"][0] == pytest.approx(np.mean(margins), rel=1e-6)
+    assert shirt.scores["average"][0] == pytest.approx(np.mean(averages), rel=1e-6)
+    assert shirt.scores["SizerNet"][0] == pytest.approx(shirt.scores["error margin"][0], abs=0.01)
+    assert "SizerNet" not in rows["shorts"].scores
+    table = resizing_markdown(list(rows.values()))
+    assert table.splitlines()[2].startswith("| shorts |")
+    assert "–" in table.splitlines()[2]
