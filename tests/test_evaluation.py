@@ -52,3 +52,31 @@ def test_resizing_table(tiny_dataset: Path) -> None:
     table = resizing_markdown(list(rows.values()))
     assert table.splitlines()[2].startswith("| shorts |")
     assert "–" in table.splitlines()[2]
+
+
+def test_sizer_eval_command(tiny_dataset: Path, tmp_path: Path) -> None:
+    from sizer.cli import main
+    from sizer.training import load_config, train
+    from sizer.training.cli import preset_path
+
+    run = tmp_path / "runs" / "sizer-t-shirt"
+    config = load_config(
+        preset_path("sizer-smoke"),
+        data=str(tiny_dataset),
+        out=str(run),
+        garment_class="t-shirt",
+        epochs=1,
+    )
+    train(config)
+    out = tmp_path / "tables"
+    status = main(
+        ["eval", "--data", str(tiny_dataset), "--out", str(out), "--models", str(tmp_path / "runs")]
+    )
+    assert status == 0
+    table = (out / "table2.md").read_text()
+    shirt = next(line for line in table.splitlines() if line.startswith("| t-shirt |"))
+    assert "–" not in shirt  # the trained SizerNet was found and scored
+    rows = (out / "table2.csv").read_text().splitlines()
+    assert rows[0] == "garment,pairs,method,v_err_mm,a_err_percent"
+    assert any(row.startswith("t-shirt,") and ",SizerNet," in row for row in rows)
+    assert main(["eval", "--data", str(tmp_path / "nothing"), "--out", str(out)]) == 2

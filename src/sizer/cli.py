@@ -52,6 +52,40 @@ def _card(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval(args: argparse.Namespace) -> int:
+    import csv
+
+    from sizer import body
+    from sizer.evaluation import resizing_markdown, resizing_table
+    from sizer.training import load_model
+
+    model = body.load("default")
+    from sizer.models import SizerNet
+
+    nets: dict[str, SizerNet] = {}
+    if args.models is not None:
+        for checkpoint in sorted(args.models.glob("sizer-*/checkpoint.pt")):
+            net = load_model(checkpoint, model)
+            if not isinstance(net, SizerNet):
+                raise ValueError(f"{checkpoint}: not a SizerNet checkpoint")
+            nets[net.garment_class] = net
+    rows = resizing_table(args.data, model, args.classes, nets)
+    args.out.mkdir(parents=True, exist_ok=True)
+    table = resizing_markdown(rows)
+    (args.out / "table2.md").write_text(table)
+    with open(args.out / "table2.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["garment", "pairs", "method", "v_err_mm", "a_err_percent"])
+        for row in rows:
+            for method, (v_err, a_err) in row.scores.items():
+                writer.writerow(
+                    [row.garment_class, row.pairs, method, f"{v_err:.4f}", f"{a_err:.4f}"]
+                )
+    print(table, end="")
+    print(f"\nwrote {args.out / 'table2.md'} and {args.out / 'table2.csv'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sizer",
@@ -101,6 +135,20 @@ def build_parser() -> argparse.ArgumentParser:
     card.add_argument("dir", type=Path, help="dataset directory")
     card.add_argument("--out", type=Path, help="also write the card to this file")
     card.set_defaults(run=_card)
+
+    evaluate = commands.add_parser(
+        "eval",
+        help="the paper's resizing table on a dataset's held-out split",
+        description="Score the resizing baselines (error margin, average, linear scaling) and "
+        "any trained SizerNets (MODELS/sizer-<class>/checkpoint.pt, as the training scripts "
+        "write them) on the held-out split of DATA by V_err (mm) and A_err (%); write "
+        "OUT/table2.md and OUT/table2.csv.",
+    )
+    evaluate.add_argument("--data", type=Path, required=True, help="dataset directory")
+    evaluate.add_argument("--out", type=Path, required=True, help="where the tables go")
+    evaluate.add_argument("--models", type=Path, help="directory of training runs")
+    evaluate.add_argument("--classes", nargs="+", help="garment classes (default: all)")
+    evaluate.set_defaults(run=_eval)
     return parser
 
 

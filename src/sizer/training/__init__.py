@@ -2,7 +2,7 @@
 SizerNet), checkpoints and the shared loop (see `training/` for the
 scripts)."""
 
-from sizer.training.checkpoint import load_checkpoint, save_checkpoint
+from sizer.training.checkpoint import load_checkpoint, load_model, save_checkpoint
 from sizer.training.config import TASKS, TrainConfig, load_config
 from sizer.training.loop import EpochMetrics, TrainResult, train
 from sizer.training.tasks import StepResult, Task, make_task
@@ -16,6 +16,7 @@ __all__ = [
     "TrainResult",
     "load_checkpoint",
     "load_config",
+    "load_model",
     "make_task",
     "save_checkpoint",
     "train",

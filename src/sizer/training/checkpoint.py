@@ -12,7 +12,13 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["load_checkpoint", "random_state", "restore_random_state", "save_checkpoint"]
+__all__ = [
+    "load_checkpoint",
+    "load_model",
+    "random_state",
+    "restore_random_state",
+    "save_checkpoint",
+]
 
 
 def random_state() -> dict[str, Any]:
@@ -70,3 +76,24 @@ def load_checkpoint(
                     f"but this run's {key} is {wanted!r}"
                 )
     return content
+
+
+def load_model(path: str | os.PathLike[str], body: Any) -> torch.nn.Module:
+    """The trained network of a training run's checkpoint, rebuilt from its
+    resolved config on `body` (which must be the body model it was trained
+    on), in eval mode."""
+    from sizer.garments.template import body_fingerprint
+    from sizer.training.config import TrainConfig
+    from sizer.training.tasks import make_task
+
+    content = load_checkpoint(path)
+    trained_on = content.get("identity", {}).get("body_model")
+    if trained_on != body_fingerprint(body):
+        raise ValueError(
+            f"{path}: trained on body model {trained_on!r}, not on this one "
+            f"({body_fingerprint(body)!r})"
+        )
+    network = make_task(TrainConfig(**content["config"]), body).build_model()
+    network.load_state_dict(content["model"])
+    network.eval()
+    return network
