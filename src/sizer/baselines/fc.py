@@ -28,11 +28,7 @@ class FCParser(nn.Module):
 
     def __init__(self, body: BodyModel, template: GarmentTemplate, hidden: int = 256) -> None:
         super().__init__()
-        if template.num_body_vertices != body.num_vertices:
-            raise ValueError(
-                f"template {template.name!r} was cut from a body with "
-                f"{template.num_body_vertices} vertices; this body has {body.num_vertices}"
-            )
+        template.check_body(body)
         self._body = body
         self.template = template
         self.garment_class = template.name

@@ -60,11 +60,7 @@ def garment_frame(
     """The template's `GarmentFrame` on the bodies `betas`, `pose`, `trans`
     (as for `BodyModel`; left out: zero). `garment`, when given, is only
     checked against the batch and the template (named `garment_name`)."""
-    if template.num_body_vertices != body.num_vertices:
-        raise ValueError(
-            f"template {template.name!r} was cut from a body with {template.num_body_vertices} "
-            f"vertices; this body has {body.num_vertices}"
-        )
+    template.check_body(body)
     batch = body._batch_size(betas, pose, trans, garment)
     dtype, device = body.template.dtype, body.template.device
     if betas is None:

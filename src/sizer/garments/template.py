@@ -83,6 +83,15 @@ class GarmentTemplate:
     def num_vertices(self) -> int:
         return len(self.body_indices)
 
+    def check_body(self, body: BodyModel) -> None:
+        """ValueError naming both vertex counts unless `body` is the body
+        model (by its vertex count) this template was cut from."""
+        if self.num_body_vertices != body.num_vertices:
+            raise ValueError(
+                f"template {self.name!r} was cut from a body with {self.num_body_vertices} "
+                f"vertices; this body has {body.num_vertices}"
+            )
+
     @property
     def body_weights(self) -> torch.Tensor:
         """The sparse (m, V) map from body vertices to garment vertices,

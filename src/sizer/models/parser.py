@@ -110,11 +110,8 @@ class ParserNet(nn.Module):
         super().__init__()
         if arch not in ("local", "dense"):
             raise ValueError(f"arch: expected 'local' or 'dense', got {arch!r}")
-        if template is not None and template.num_body_vertices != body.num_vertices:
-            raise ValueError(
-                f"template {template.name!r} was cut from a body with "
-                f"{template.num_body_vertices} vertices; this body has {body.num_vertices}"
-            )
+        if template is not None:
+            template.check_body(body)
         self.arch = arch
         self.k = k
         self.garment_class = template.name if template is not None else "body"

@@ -41,11 +41,7 @@ class SizerNet(nn.Module):
         self, body: BodyModel, template: GarmentTemplate, latent_dim: int = 30, hidden: int = 128
     ) -> None:
         super().__init__()
-        if template.num_body_vertices != body.num_vertices:
-            raise ValueError(
-                f"template {template.name!r} was cut from a body with "
-                f"{template.num_body_vertices} vertices; this body has {body.num_vertices}"
-            )
+        template.check_body(body)
         # Kept out of the module tree: the body model is shared, not trained.
         self._body = body
         self.template = template
