@@ -10,7 +10,7 @@ import torch
 from torch import nn
 
 from sizer.body.data import REGIONS, BodyModelData
-from sizer.body.lbs import skin_body
+from sizer.body.lbs import SkinnedBody, skin_body
 
 __all__ = ["BodyModel", "BodyOutput"]
 
@@ -100,7 +100,22 @@ class BodyModel(nn.Module):
         trans: torch.Tensor | None = None,
         offsets: torch.Tensor | None = None,
     ) -> BodyOutput:
-        batch = self._batch_size(betas, pose, trans, offsets)
+        body = self.skin(betas, pose, trans, offsets)
+        return BodyOutput(body.vertices, body.joints)
+
+    def skin(
+        self,
+        betas: torch.Tensor | None = None,
+        pose: torch.Tensor | None = None,
+        trans: torch.Tensor | None = None,
+        offsets: torch.Tensor | None = None,
+        batch_of: tuple[torch.Tensor | None, ...] = (),
+    ) -> SkinnedBody:
+        """`forward` with everything `skin_body` knows (rest vertices and
+        joint transforms too). Left-out inputs are zero; the batch size comes
+        from the given inputs and from any tensors in `batch_of` (checked by
+        the caller), which must all agree."""
+        batch = self._batch_size(betas, pose, trans, offsets, *batch_of)
         dtype, device = self.template.dtype, self.template.device
         if betas is None:
             betas = torch.zeros(batch, self.num_betas, dtype=dtype, device=device)
@@ -116,7 +131,7 @@ class BodyModel(nn.Module):
         self._check(trans, "trans", (batch, 3))
         if offsets is not None:
             self._check(offsets, "offsets", (batch, self.num_vertices, 3))
-        body = skin_body(
+        return skin_body(
             self.template,
             self.shapedirs,
             self.posedirs,
@@ -128,7 +143,6 @@ class BodyModel(nn.Module):
             trans.to(dtype=dtype, device=device),
             None if offsets is None else offsets.to(dtype=dtype, device=device),
         )
-        return BodyOutput(body.vertices, body.joints)
 
     @staticmethod
     def _batch_size(*inputs: torch.Tensor | None) -> int:

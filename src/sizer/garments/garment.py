@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import torch
 
-from sizer.body import BodyModel, lbs
+from sizer.body import BodyModel
 from sizer.garments.template import GarmentTemplate
 from sizer.geometry import torch_gather_sum
 
@@ -61,33 +61,11 @@ def garment_frame(
     (as for `BodyModel`; left out: zero). `garment`, when given, is only
     checked against the batch and the template (named `garment_name`)."""
     template.check_body(body)
-    batch = body._batch_size(betas, pose, trans, garment)
-    dtype, device = body.template.dtype, body.template.device
-    if betas is None:
-        betas = torch.zeros(batch, body.num_betas, dtype=dtype, device=device)
-    if pose is None:
-        pose = torch.zeros(batch, body.num_joints, 3, dtype=dtype, device=device)
-    if trans is None:
-        trans = torch.zeros(batch, 3, dtype=dtype, device=device)
-    body._check(betas, "betas", (batch, body.num_betas))
-    if pose.dim() == 2:
-        body._check(pose, "pose", (batch, 3 * body.num_joints))
-        pose = pose.reshape(batch, body.num_joints, 3)
-    body._check(pose, "pose", (batch, body.num_joints, 3))
-    body._check(trans, "trans", (batch, 3))
+    skinned = body.skin(betas, pose, trans, batch_of=(garment,))
+    batch = skinned.vertices.shape[0]
     if garment is not None:
         body._check(garment, garment_name, (batch, template.num_vertices, 3))
-    skinned = lbs.skin_body(
-        body.template,
-        body.shapedirs,
-        body.posedirs,
-        body.joint_regressor,
-        body.weights,
-        body.parents,
-        betas.to(dtype=dtype, device=device),
-        pose.to(dtype=dtype, device=device),
-        trans.to(dtype=dtype, device=device),
-    )
+    dtype, device = body.template.dtype, body.template.device
     weights = torch.tensor(template.body_barycentric, dtype=dtype, device=device)
     indices = torch.tensor(template.body_indices, device=device)
     rest = torch_gather_sum(
@@ -96,6 +74,8 @@ def garment_frame(
     rest = rest + torch.tensor(template.rest_offsets, dtype=dtype, device=device)
     skinning = torch.tensor(template.skinning_weights, dtype=dtype, device=device)
     blended = torch.einsum("mj,bjrc->bmrc", skinning, skinned.transforms)  # (B, m, 4, 4)
+    if trans is None:
+        trans = torch.zeros(batch, 3, dtype=dtype, device=device)
     return GarmentFrame(rest, blended, trans.to(dtype=dtype, device=device))
 
 
