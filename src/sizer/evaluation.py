@@ -40,10 +40,6 @@ class ResizingRow:
     scores: dict[str, tuple[float, float]]
 
 
-def _garment(root: Path, entry: SampleEntry, name: str) -> np.ndarray:
-    return np.asarray(read_sample(root, entry)[f"garment/{name}"], dtype=np.float64)
-
-
 def resizing_table(
     root: str | os.PathLike[str],
     body: BodyModel,
@@ -85,11 +81,19 @@ def resizing_table(
             if garment_class != name:
                 continue
             by_size = {entry.garments[name]: entry for entry in entries}
+            if len(by_size) < 2 or all(e.split != "test" for e in by_size.values()):
+                continue
+            # Each sample once (read and checksummed), whatever pairs it is in.
+            loaded = {size: read_sample(root, entry) for size, entry in by_size.items()}
+            garments_of = {
+                size: np.asarray(arrays[f"garment/{name}"], dtype=np.float64)
+                for size, arrays in loaded.items()
+            }
             for size_out, target_entry in by_size.items():
-                if target_entry.split != "test" or len(by_size) < 2:
+                if target_entry.split != "test":
                     continue
-                target = _garment(root, target_entry, name)
-                others = {s: _garment(root, e, name) for s, e in by_size.items() if s != size_out}
+                target = garments_of[size_out]
+                others = {s: g for s, g in garments_of.items() if s != size_out}
                 average = average_prediction(np.stack(list(others.values())))
                 for size_in, source in others.items():
                     predictions = {
@@ -101,7 +105,7 @@ def resizing_table(
                     ):
                         predictions["linear scaling"] = scaling.predict(source, size_in, size_out)
                     if net is not None:
-                        arrays = read_sample(root, by_size[size_in])
+                        arrays = loaded[size_in]
                         with torch.no_grad():
                             resized = net(
                                 torch.tensor(source, dtype=torch.float32)[None],
