@@ -113,6 +113,10 @@ class Task:
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         raise NotImplementedError
 
+    def _limit(self, split: str) -> int:
+        """`max_samples` caps the training split only; validation is whole."""
+        return self.config.max_samples if split == "train" else 0
+
     def _check_vertices(self, dataset: Any, key: str, count: int, what: str) -> None:
         if len(dataset):
             found = dataset[0][key].shape[0]
@@ -148,9 +152,6 @@ class PoseShapeTask(Task):
         self._check_vertices(source, "registration", self.body.num_vertices, "the body model")
         keys = ("registration", "betas", "pose")
         return TaskItems(source, lambda item: {k: item[k] for k in keys}, self._limit(split))
-
-    def _limit(self, split: str) -> int:
-        return self.config.max_samples if split == "train" else 0
 
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         registration, betas, pose = batch["registration"], batch["betas"], batch["pose"]
@@ -224,8 +225,7 @@ class ParserTask(Task):
                 out["garment"] = item["garments"][self.config.garment_class]
             return out
 
-        limit = self.config.max_samples if split == "train" else 0
-        return TaskItems(source, keys, limit)
+        return TaskItems(source, keys, self._limit(split))
 
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         registration = batch["registration"]
@@ -298,8 +298,7 @@ class SizerTask(Task):
             out["size_out"] = torch.tensor(item["size_out"])
             return out
 
-        limit = self.config.max_samples if split == "train" else 0
-        return TaskItems(source, keys, limit)
+        return TaskItems(source, keys, self._limit(split))
 
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         betas, pose, trans = batch["betas"], batch["pose"], batch["trans"]
