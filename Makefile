@@ -30,10 +30,10 @@ $(DEPS_STAMP): pyproject.toml | $(PY)
 build: $(DEPS_STAMP)
 	$(VENV)/bin/maturin develop --release --skip-install --quiet
 
+# The main job: dress a new subject, parse it, resize its garments to every
+# size with the shipped networks; renders, heat maps, viewer.html, summary.md.
 demo: build
-	$(VENV)/bin/sizer showcase --out demo_output
-	$(VENV)/bin/sizer data synth --preset tiny --out demo_output/data --workers 2
-	$(VENV)/bin/sizer data card demo_output/data --out demo_output/data_card.md
+	$(VENV)/bin/sizer demo --out demo_output
 
 lint: $(DEPS_STAMP)
 	cargo fmt --check

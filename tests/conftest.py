@@ -38,6 +38,37 @@ def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
+@pytest.fixture(scope="session")
+def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights files (as `export_weights` writes them) of one-epoch smoke
+    runs on the tiny preset of every network the applications use: the
+    regressors, ParserNets for t-shirt, shorts and the body, SizerNets for
+    t-shirt and shorts. Point SIZER_WEIGHTS at the directory to use them."""
+    from sizer import body
+    from sizer.models.pretrained import export_weights, typical_fits
+    from sizer.training import load_config, train
+    from sizer.training.cli import preset_path
+
+    runs = tmp_path_factory.mktemp("smoke_runs")
+    out = tmp_path_factory.mktemp("smoke_weights")
+    jobs = [("poseshape", "", "poseshape.pt")]
+    jobs += [("parser", name, f"parser-{name}.pt") for name in ("t-shirt", "shorts", "body")]
+    jobs += [("sizer", name, f"sizer-{name}.pt") for name in ("t-shirt", "shorts")]
+    model = body.load("default")
+    for task, garment_class, file_name in jobs:
+        config = load_config(
+            preset_path(f"{task}-smoke"),
+            data=str(tiny_dataset),
+            out=str(runs / file_name.removesuffix(".pt")),
+            garment_class=garment_class or None,
+            epochs=1,
+        )
+        train(config)
+        extras = typical_fits(tiny_dataset, garment_class, model) if task == "sizer" else None
+        export_weights(Path(config.out) / "checkpoint.pt", out / file_name, extras)
+    return out
+
+
 def segment_distance(
     points: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
 ) -> NDArray[np.float64]:

@@ -7,8 +7,10 @@ import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from sizer import __version__
+from sizer.apps.cli import add_commands
 
 __all__ = ["main"]
 
@@ -52,37 +54,96 @@ def _card(args: argparse.Namespace) -> int:
     return 0
 
 
-def _eval(args: argparse.Namespace) -> int:
-    import csv
-
-    from sizer import body
-    from sizer.evaluation import resizing_markdown, resizing_table
+def _eval_networks(args: argparse.Namespace, body: Any) -> dict[str, dict[str, Any]]:
+    """Trained networks by Table 1/2 method and class: training runs under
+    --models (any directory names; the checkpoints say what they are),
+    then, with --pretrained, the shipped weights for classes not yet had."""
+    from sizer.baselines import FCParser
+    from sizer.models import ParserNet, SizerNet
+    from sizer.models.pretrained import load_pretrained, pretrained_classes
     from sizer.training import load_model
 
-    model = body.load("default")
-    from sizer.models import SizerNet
-
-    nets: dict[str, SizerNet] = {}
+    nets: dict[str, dict[str, Any]] = {
+        "SizerNet": {},
+        "FC": {},
+        "ParserNet dense": {},
+        "ParserNet local": {},
+    }
     if args.models is not None:
-        for checkpoint in sorted(args.models.glob("sizer-*/checkpoint.pt")):
-            net = load_model(checkpoint, model)
-            if not isinstance(net, SizerNet):
-                raise ValueError(f"{checkpoint}: not a SizerNet checkpoint")
-            nets[net.garment_class] = net
-    rows = resizing_table(args.data, model, args.classes, nets)
-    args.out.mkdir(parents=True, exist_ok=True)
-    table = resizing_markdown(rows)
-    (args.out / "table2.md").write_text(table)
-    with open(args.out / "table2.csv", "w", newline="") as handle:
+        if not args.models.is_dir():
+            raise ValueError(f"{args.models}: not a directory of training runs")
+        for checkpoint in sorted(args.models.glob("*/checkpoint.pt")):
+            net = load_model(checkpoint, body)
+            if isinstance(net, SizerNet):
+                nets["SizerNet"][net.garment_class] = net
+            elif isinstance(net, FCParser):
+                nets["FC"][net.garment_class] = net
+            elif isinstance(net, ParserNet) and net.garment_class != "body":
+                nets[f"ParserNet {net.arch}"][net.garment_class] = net
+    if args.pretrained:
+        for name in pretrained_classes("sizer"):
+            if name not in nets["SizerNet"]:
+                nets["SizerNet"][name] = load_pretrained("sizer", name, body)
+        for name in pretrained_classes("parser"):
+            if name != "body" and name not in nets["ParserNet local"]:
+                nets["ParserNet local"][name] = load_pretrained("parser", name, body)
+    return nets
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    import csv
+
+    with open(path, "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["garment", "pairs", "method", "v_err_mm", "a_err_percent"])
-        for row in rows:
-            for method, (v_err, a_err) in row.scores.items():
-                writer.writerow(
-                    [row.garment_class, row.pairs, method, f"{v_err:.4f}", f"{a_err:.4f}"]
-                )
-    print(table, end="")
-    print(f"\nwrote {args.out / 'table2.md'} and {args.out / 'table2.csv'}")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from sizer import body
+    from sizer.evaluation import (
+        parsing_markdown,
+        parsing_table,
+        resizing_markdown,
+        resizing_table,
+    )
+
+    model = body.load("default")
+    nets = _eval_networks(args, model)
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if "1" in args.tables:
+        parsers = {method: found for method, found in nets.items() if method != "SizerNet"}
+        parsing = parsing_table(args.data, model, args.classes, parsers)
+        table = parsing_markdown(parsing)
+        (args.out / "table1.md").write_text(table)
+        _write_csv(
+            args.out / "table1.csv",
+            ["garment", "samples", "method", "v_err_mm"],
+            [
+                [row.garment_class, row.samples, method, f"{v_err:.4f}"]
+                for row in parsing
+                for method, v_err in row.scores.items()
+            ],
+        )
+        print("Table 1: parsing, V_err (mm)\n\n" + table)
+        written += ["table1.md", "table1.csv"]
+    if "2" in args.tables:
+        resizing = resizing_table(args.data, model, args.classes, nets["SizerNet"])
+        table = resizing_markdown(resizing)
+        (args.out / "table2.md").write_text(table)
+        _write_csv(
+            args.out / "table2.csv",
+            ["garment", "pairs", "method", "v_err_mm", "a_err_percent"],
+            [
+                [row.garment_class, row.pairs, method, f"{v_err:.4f}", f"{a_err:.4f}"]
+                for row in resizing
+                for method, (v_err, a_err) in row.scores.items()
+            ],
+        )
+        print("Table 2: resizing, V_err (mm) and A_err (%)\n\n" + table)
+        written += ["table2.md", "table2.csv"]
+    print(f"wrote {', '.join(written)} to {args.out}")
     return 0
 
 
@@ -138,17 +199,26 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser(
         "eval",
-        help="the paper's resizing table on a dataset's held-out split",
-        description="Score the resizing baselines (error margin, average, linear scaling) and "
-        "any trained SizerNets (MODELS/sizer-<class>/checkpoint.pt, as the training scripts "
-        "write them) on the held-out split of DATA by V_err (mm) and A_err (%); write "
-        "OUT/table2.md and OUT/table2.csv.",
+        help="the paper's Tables 1 (parsing) and 2 (resizing) on a held-out split",
+        description="Score the parsing methods (cut-out, LASSO linear model, and trained FC, "
+        "dense and local ParserNets) by V_err (mm), and the resizing baselines (error margin, "
+        "average, linear scaling) and trained SizerNets by V_err (mm) and A_err (%), on the "
+        "held-out split of DATA; write OUT/table1.md, table1.csv, table2.md, table2.csv. "
+        "Trained networks: every MODELS/*/checkpoint.pt (as the training scripts write them) "
+        "and, with --pretrained, the shipped weights.",
     )
     evaluate.add_argument("--data", type=Path, required=True, help="dataset directory")
     evaluate.add_argument("--out", type=Path, required=True, help="where the tables go")
     evaluate.add_argument("--models", type=Path, help="directory of training runs")
+    evaluate.add_argument(
+        "--pretrained", action="store_true", help="also score the shipped networks"
+    )
     evaluate.add_argument("--classes", nargs="+", help="garment classes (default: all)")
+    evaluate.add_argument(
+        "--tables", nargs="+", choices=("1", "2"), default=["1", "2"], help="which tables"
+    )
     evaluate.set_defaults(run=_eval)
+    add_commands(commands)
     return parser
 
 

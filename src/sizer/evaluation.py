@@ -1,7 +1,10 @@
-"""The paper's resizing evaluation (Table 2) on the held-out split of a
-sizer dataset: every method resizes a subject's garment from each of its
-other sizes to a held-out one, scored by `V_err` (mm) and `A_err` (%).
+"""The paper's evaluation on the held-out split of a sizer dataset.
 
+Parsing (Table 1): every method extracts a class's garment from the test
+samples' registrations, scored by `V_err` (mm).
+
+Resizing (Table 2): every method resizes a subject's garment from each of
+its other sizes to a held-out one, scored by `V_err` (mm) and `A_err` (%).
 Held-out targets are the test-split samples; inputs are the same subject's
 other sizes of the same class, whichever split they are in (for unseen
 sizes of seen subjects the input is a training sample, as in the paper).
@@ -11,9 +14,10 @@ from __future__ import annotations
 
 import os
 from collections import defaultdict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -22,12 +26,133 @@ from sizer import metrics
 from sizer.baselines import LinearScaling, average_prediction, error_margin
 from sizer.body import BodyModel
 from sizer.data import SIZES, SampleEntry, SizePairs, read_manifest, read_sample
-from sizer.garments import template
+from sizer.garments import GarmentTemplate, template
 from sizer.models import SizerNet
 
-__all__ = ["RESIZING_METHODS", "ResizingRow", "resizing_markdown", "resizing_table"]
+__all__ = [
+    "PARSING_METHODS",
+    "RESIZING_METHODS",
+    "ParsingRow",
+    "ResizingRow",
+    "parsing_markdown",
+    "parsing_table",
+    "resizing_markdown",
+    "resizing_table",
+]
 
 RESIZING_METHODS = ("error margin", "average", "linear scaling", "SizerNet")
+# "cut-out" (W = I^g, the template's body weights over the input, where
+# ParserNet starts) is ours; the others are the paper's Table 1 columns.
+PARSING_METHODS = ("cut-out", "linear", "FC", "ParserNet dense", "ParserNet local")
+
+
+@dataclass(frozen=True)
+class ParsingRow:
+    """One garment class: `scores[method]` the mean `V_err` (mm) over
+    `samples` held-out samples."""
+
+    garment_class: str
+    samples: int
+    scores: dict[str, float]
+
+
+def parsing_table(
+    root: str | os.PathLike[str],
+    body: BodyModel,
+    classes: list[str] | None = None,
+    networks: Mapping[str, Mapping[str, torch.nn.Module]] | None = None,
+) -> list[ParsingRow]:
+    """Table 1 rows for `classes` (default: every class with held-out
+    samples). `networks[method][class]` holds trained parsers for the
+    methods "FC", "ParserNet dense" and "ParserNet local"; "cut-out" and
+    "linear" (LASSO, fitted here on the class's training split) need none.
+    The FC baseline gets the samples' reference β, θ (its template
+    `T^g(β, θ, 0)`), as in training."""
+    from sizer.baselines import LassoParser
+    from sizer.data import SizerDataset
+
+    root = Path(root)
+    manifest = read_manifest(root)
+    wanted = classes or sorted(
+        {name for entry in manifest.samples if entry.split == "test" for name in entry.garments}
+    )
+    rows = []
+    for name in wanted:
+        tpl = template(name, body)
+        test = SizerDataset(root, split="test", garment_class=name)
+        if not len(test):
+            continue
+        training = SizerDataset(root, split="train", garment_class=name)
+        predictors: dict[str, Callable[[dict[str, Any]], np.ndarray]] = {}
+        predictors["cut-out"] = _cut_out_predictor(tpl)
+        if len(training):
+            lasso = LassoParser.fit(
+                tpl,
+                (
+                    (item["registration"], item["garments"][name])
+                    for item in (training[i] for i in range(len(training)))
+                ),
+            )
+            predictors["linear"] = _lasso_predictor(lasso)
+        for method, nets in (networks or {}).items():
+            if method not in PARSING_METHODS:
+                raise ValueError(f"unknown parsing method {method!r}; expected {PARSING_METHODS}")
+            if name in nets:
+                predictors[method] = _network_predictor(nets[name], method)
+        scores: dict[str, list[float]] = defaultdict(list)
+        for index in range(len(test)):
+            item = test[index]
+            target = item["garments"][name].double().numpy()
+            for method, predict in predictors.items():
+                scores[method].append(float(metrics.v_err(predict(item), target)))
+        rows.append(ParsingRow(name, len(test), {m: float(np.mean(v)) for m, v in scores.items()}))
+    return rows
+
+
+def _lasso_predictor(lasso: Any) -> Callable[[dict[str, Any]], np.ndarray]:
+    def predict(item: dict[str, Any]) -> np.ndarray:
+        result: np.ndarray = lasso.predict(item["registration"])
+        return result
+
+    return predict
+
+
+def _cut_out_predictor(tpl: GarmentTemplate) -> Callable[[dict[str, Any]], np.ndarray]:
+    """`I^g M`: each garment vertex at its cut-out point of the input."""
+    weights = torch.as_tensor(tpl.body_barycentric, dtype=torch.float64)
+    indices = torch.as_tensor(tpl.body_indices)
+
+    def predict(item: dict[str, Any]) -> np.ndarray:
+        mesh = item["registration"].double()
+        result: np.ndarray = (weights[:, :, None] * mesh[indices]).sum(1).numpy()
+        return result
+
+    return predict
+
+
+def _network_predictor(net: torch.nn.Module, method: str) -> Callable[[dict[str, Any]], np.ndarray]:
+    def predict(item: dict[str, Any]) -> np.ndarray:
+        with torch.no_grad():
+            mesh = item["registration"][None]
+            if method == "FC":
+                out = net(mesh, item["betas"][None], item["pose"][None], item["trans"][None])
+            else:
+                out = net(mesh).vertices
+        result: np.ndarray = out[0].double().numpy()
+        return result
+
+    return predict
+
+
+def parsing_markdown(rows: list[ParsingRow]) -> str:
+    """Table 1: a row per class, `V_err` (mm) per method ("–" where a
+    method has no score)."""
+    header = "| garment | samples | " + " | ".join(PARSING_METHODS) + " |"
+    lines = [header, "|---|---:|" + "---:|" * len(PARSING_METHODS)]
+    for row in rows:
+        cells = [f"{row.scores[m]:.2f}" if m in row.scores else "–" for m in PARSING_METHODS]
+        lines.append(f"| {row.garment_class} | {row.samples} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,10 @@ class SizerNet(nn.Module):
         self.garment_class = template.name
         self.num_vertices = template.num_vertices
         self.num_betas = body.num_betas
+        # The training data's typical fits ("mean_offsets" (4, m, 3) per
+        # size in the rest frame, "mean_gap_mm" (4,)); shipped weights
+        # carry them (see sizer.models.pretrained), for recommending sizes.
+        self.typical: dict[str, torch.Tensor] = {}
         with torch.no_grad():
             rest = garment_vertices(body, template)[None, 0].float()
             faces = torch.from_numpy(template.faces)

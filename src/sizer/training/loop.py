@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import logging
 import os
+import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -212,6 +213,8 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
     out.mkdir(parents=True, exist_ok=True)
     history: list[EpochMetrics] = []
     start = 0
+    # Wall time of the epochs so far, across resumes (for model cards).
+    seconds = 0.0
     if resume and (out / CHECKPOINT).is_file():
         state = load_checkpoint(out / CHECKPOINT, task.identity)
         network.load_state_dict(state["model"])
@@ -219,6 +222,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
         restore_random_state(state["random"])
         history = [EpochMetrics(**row) for row in state["metrics"]]
         start = state["epoch"] + 1
+        seconds = state.get("seconds", 0.0)
         logger.info("resuming %s at epoch %d", out, start)
     model: nn.Module = network
     if env.world > 1:
@@ -231,6 +235,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
     board = _Board(out / "tensorboard") if env.rank == 0 else None
     test_indices = list(range(env.rank, len(test_set), env.world))
     for epoch in range(start, config.epochs):
+        started = time.perf_counter()
         order = _epoch_order(len(train_set), config.seed, epoch, env)
         sums = _run_epoch(
             task, model, train_set, order, config, env, optimiser, f"epoch {epoch} train"
@@ -242,6 +247,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
             )
         rows.append(_metrics(epoch, "test", sums))
         history += rows
+        seconds += time.perf_counter() - started
         if board is not None:
             for row in rows:
                 logger.info(
@@ -263,6 +269,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
                     "epoch": epoch,
                     "random": random_state(),
                     "metrics": [row.__dict__ for row in history],
+                    "seconds": seconds,
                 },
             )
     if board is not None:

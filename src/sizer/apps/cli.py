@@ -1,0 +1,245 @@
+"""The application commands of `sizer`: parse, resize, resize-mesh,
+recommend and demo (registered on the main parser by `add_commands`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sizer.apps.demo import DEMO_OUTFIT
+from sizer.data import SIZES
+
+__all__ = ["add_commands"]
+
+
+def _registered_mesh(path: Path, body: Any) -> Any:
+    from sizer import io
+    from sizer.apps.parse import check_registration
+
+    mesh = io.load_mesh(path)
+    return check_registration(mesh.vertices, body, name=str(path))
+
+
+def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any]:
+    """β and θ from --betas or --params (a parse.json), θ from --params only."""
+    from sizer.apps.resize import check_betas
+
+    if args.params is not None:
+        try:
+            values = json.loads(args.params.read_text())
+            betas, pose = values["betas"], np.asarray(values["pose"], dtype=np.float64)
+        except (json.JSONDecodeError, KeyError, TypeError) as error:
+            raise ValueError(f"{args.params}: not a parse.json ({error})") from None
+        return check_betas(betas, body), pose
+    return check_betas(args.betas or [0.0], body), None
+
+
+def _classes(args: argparse.Namespace) -> list[str]:
+    from sizer.models.pretrained import pretrained_classes
+
+    if args.classes:
+        return list(args.classes)
+    raise ValueError(
+        "say which garments the mesh wears with --classes (one upper, one lower); "
+        f"shipped parsers: {[c for c in pretrained_classes('parser') if c != 'body']}"
+    )
+
+
+def _parse(args: argparse.Namespace) -> int:
+    from sizer import io
+    from sizer.apps import parse_mesh
+    from sizer.apps.parse import default_body
+    from sizer.garments import template
+
+    body = default_body()
+    classes = _classes(args)
+    parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, body)
+    args.out.mkdir(parents=True, exist_ok=True)
+    faces = body.faces.numpy()
+    io.save_mesh(args.out / "body.obj", parsed.body, faces)
+    io.save_mesh(args.out / "smooth_body.obj", parsed.smooth_body, faces)
+    for name, garment in parsed.garments.items():
+        io.save_mesh(args.out / f"{name}.obj", garment, template(name, body).faces)
+    values = {"betas": parsed.betas.tolist(), "pose": parsed.pose.tolist()}
+    (args.out / "parse.json").write_text(json.dumps(values, indent=1))
+    print(
+        f"wrote body.obj, smooth_body.obj, {', '.join(f'{c}.obj' for c in classes)} and "
+        f"parse.json (betas, pose) to {args.out}"
+    )
+    return 0
+
+
+def _resize(args: argparse.Namespace) -> int:
+    from sizer import io
+    from sizer.apps import resize_garment
+    from sizer.apps.parse import default_body
+    from sizer.garments import template
+
+    body = default_body()
+    betas, pose = _body_parameters(args, body)
+    tpl = template(args.garment_class, body)
+    garment = io.load_mesh(args.garment).vertices
+    resized = resize_garment(garment, args.garment_class, args.size_in, args.to, betas, pose, body)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for size, vertices in resized.items():
+        io.save_mesh(args.out / f"{args.garment_class}-{size}.obj", vertices, tpl.faces)
+    print(f"wrote {', '.join(f'{args.garment_class}-{s}.obj' for s in resized)} to {args.out}")
+    return 0
+
+
+def _resize_mesh(args: argparse.Namespace) -> int:
+    from sizer import io
+    from sizer.apps import resize_mesh
+    from sizer.apps.parse import default_body
+    from sizer.garments import template
+
+    body = default_body()
+    classes = _classes(args)
+    result = resize_mesh(_registered_mesh(args.mesh, body), classes, args.to, args.size_in, body)
+    args.out.mkdir(parents=True, exist_ok=True)
+    io.save_mesh(args.out / "body.obj", result.parsed.body, body.faces.numpy())
+    written = ["body.obj"]
+    for name, sizes in result.garments.items():
+        io.save_mesh(
+            args.out / f"{name}.obj", result.parsed.garments[name], template(name, body).faces
+        )
+        written.append(f"{name}.obj")
+        for size, vertices in sizes.items():
+            io.save_mesh(args.out / f"{name}-{size}.obj", vertices, template(name, body).faces)
+            written.append(f"{name}-{size}.obj")
+    print(f"wrote {', '.join(written)} to {args.out}")
+    return 0
+
+
+def _recommend(args: argparse.Namespace) -> int:
+    from sizer.apps import parse_mesh, recommend
+    from sizer.apps.parse import default_body
+
+    body = default_body()
+    garment = None
+    if args.mesh is not None:
+        classes = [args.garment_class, *(args.also or [])]
+        parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, body)
+        betas, pose, garment = parsed.betas, parsed.pose, parsed.garments[args.garment_class]
+    else:
+        betas, pose = _body_parameters(args, body)
+    result = recommend(args.garment_class, betas, pose, garment, args.size_in, args.fit, body)
+    print(f"{args.garment_class}: {result.size}")
+    for reason in result.reasons:
+        print(f"  {reason}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from sizer.apps.demo import run_demo
+
+    result = run_demo(args.out, seed=args.seed, outfit=args.garments)
+    print(result.summary, end="")
+    print(f"\nwrote {result.out / 'summary.md'}, {result.out / 'viewer.html'} and renders")
+    return 0
+
+
+def _size(parser: argparse.ArgumentParser, *flags: str, **options: Any) -> None:
+    # Checked by the apps (one clear line naming the sizes), not by choices.
+    options["help"] = f"{options['help']}; one of {' '.join(SIZES)}"
+    parser.add_argument(*flags, metavar="SIZE", **options)
+
+
+def add_commands(commands: Any) -> None:
+    """Register the application commands on `commands` (a subparsers action)."""
+    parse = commands.add_parser(
+        "parse",
+        help="split a clothed mesh into garment layers and the body under them",
+        description="Parse MESH (an .obj/.ply registered to the body model: same vertex "
+        "count and order) with the shipped pose/shape regressors and ParserNets; write the "
+        "body under the clothing, the smooth body, each garment (OBJ) and parse.json "
+        "(betas, pose) to OUT.",
+    )
+    parse.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
+    parse.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    parse.add_argument(
+        "--classes", nargs="+", metavar="CLASS", help="the garments worn (one upper, one lower)"
+    )
+    parse.set_defaults(run=_parse)
+
+    resize = commands.add_parser(
+        "resize",
+        help="a garment on a body in other sizes (SizerNet)",
+        description="Resize GARMENT (an .obj registered to the class's template, e.g. from "
+        "`sizer parse`) worn in size --from on the body --betas (or --params parse.json) to "
+        "each size of --to; write OUT/<class>-<size>.obj.",
+    )
+    resize.add_argument("garment", type=Path, help="garment mesh on the class's template")
+    resize.add_argument("--class", dest="garment_class", required=True, help="garment class")
+    _size(resize, "--from", dest="size_in", default="M", help="size worn (default M)")
+    _size(resize, "--to", nargs="+", required=True, help="sizes to predict")
+    _body_options(resize)
+    resize.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    resize.set_defaults(run=_resize)
+
+    tandem = commands.add_parser(
+        "resize-mesh",
+        help="parse a clothed mesh, then resize every garment in it (paper Fig. 7)",
+        description="Parse MESH like `sizer parse`, then resize each garment (worn in --from) "
+        "to each size of --to on the parsed body; write the body, the parsed garments and "
+        "OUT/<class>-<size>.obj.",
+    )
+    tandem.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
+    tandem.add_argument("--classes", nargs="+", metavar="CLASS", help="the garments worn")
+    _size(tandem, "--from", dest="size_in", default="M", help="size worn (default M)")
+    _size(tandem, "--to", nargs="+", required=True, help="sizes to predict")
+    tandem.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    tandem.set_defaults(run=_resize_mesh)
+
+    advise = commands.add_parser(
+        "recommend",
+        help="recommend a garment size for a body from predicted fit",
+        description="Predict the garment in every size on the body (--betas, --params, or "
+        "--mesh, parsed first) with SizerNet and recommend the size whose mean gap to the "
+        "body is nearest the wanted fit's, ruling out sizes that cut into the body or "
+        "cling; print the fit measures behind it.",
+    )
+    advise.add_argument("--class", dest="garment_class", required=True, help="garment class")
+    advise.add_argument("--mesh", type=Path, help="a clothed mesh of the person (parsed)")
+    advise.add_argument(
+        "--also", nargs="+", metavar="CLASS", help="with --mesh: the other garment worn"
+    )
+    _size(
+        advise, "--from", dest="size_in", default="M", help="size of the garment worn (default M)"
+    )
+    advise.add_argument(
+        "--fit", choices=("slim", "regular", "loose"), default="regular", help="wanted fit"
+    )
+    _body_options(advise)
+    advise.set_defaults(run=_recommend)
+
+    demo = commands.add_parser(
+        "demo",
+        help="the main job: dress, parse, resize, render (a few minutes)",
+        description="Drape a new subject in a t-shirt and pants in every size (needs the sim "
+        "extra), parse the size-M mesh, resize its garments to every size and recommend "
+        "sizes with the shipped networks; write OBJs, PNG renders, heat maps, viewer.html "
+        "and summary.md (errors against the draped sizes) to OUT.",
+    )
+    demo.add_argument("--out", type=Path, default=Path("demo_output"), help="output directory")
+    demo.add_argument("--seed", type=int, default=7, help="the subject's shape seed")
+    demo.add_argument(
+        "--garments",
+        nargs=2,
+        default=list(DEMO_OUTFIT),
+        metavar="CLASS",
+        help=f"an upper and a lower class (default: {' '.join(DEMO_OUTFIT)})",
+    )
+    demo.set_defaults(run=_demo)
+
+
+def _body_options(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument(
+        "--betas", nargs="+", type=float, metavar="B", help="shape coefficients (default: mean)"
+    )
+    source.add_argument("--params", type=Path, help="parse.json from `sizer parse` (betas, pose)")

@@ -1,0 +1,108 @@
+"""Parsing a clothed mesh (paper Sec. 4.2, Fig. 5): the pose and shape
+regressors give the smooth body, ParserNet gives each garment layer and
+the body under the clothing."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer.body import BodyModel
+from sizer.garments import template
+from sizer.models import ParserNet, PoseRegressor, ShapeRegressor
+
+__all__ = ["ParsedMesh", "check_registration", "default_body", "parse_mesh"]
+
+
+@dataclass
+class ParsedMesh:
+    """Attributes:
+    betas: (S,) the regressed shape β̂.
+    pose: (J, 3) the regressed pose θ̂ (axis-angle).
+    smooth_body: (V, 3) the smooth body `M(β̂, θ̂, 0)`.
+    body: (V, 3) the body under the clothing, `f^B`.
+    garments: class -> (m, 3) each parsed garment layer, `f^g`.
+    """
+
+    betas: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    smooth_body: NDArray[np.float64]
+    body: NDArray[np.float64]
+    garments: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+
+
+def default_body() -> BodyModel:
+    from sizer import body
+
+    return body.load("default")
+
+
+def check_registration(vertices: Any, body: BodyModel, name: str = "mesh") -> NDArray[np.float32]:
+    """`vertices` as (V, 3) float32, or a ValueError saying that the mesh
+    must be registered to `body` (same vertex count and order)."""
+    array = np.asarray(vertices, dtype=np.float32)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise ValueError(f"{name}: expected (V, 3) vertices, got shape {array.shape}")
+    if len(array) != body.num_vertices:
+        model_name = body.data.name.split(" (")[0]
+        raise ValueError(
+            f"{name} has {len(array)} vertices but the body model {model_name!r} has "
+            f"{body.num_vertices}; parse meshes registered to that body model"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: vertices contain NaN or infinity")
+    return array
+
+
+def parse_mesh(
+    registration: Any,
+    garment_classes: Sequence[str],
+    body: BodyModel | None = None,
+    parsers: Mapping[str, ParserNet] | None = None,
+    pose_regressor: PoseRegressor | None = None,
+    shape_regressor: ShapeRegressor | None = None,
+) -> ParsedMesh:
+    """Parse `registration` (V, 3), a clothed mesh registered to `body`
+    (default: the embedded body model), into the garments of
+    `garment_classes` (at most one upper and one lower) and the body.
+
+    Networks not given are the shipped ones (`load_pretrained`); `parsers`
+    maps a class (and "body") to its ParserNet.
+    """
+    from sizer.models.pretrained import load_pretrained
+
+    model = body if body is not None else default_body()
+    vertices = check_registration(registration, model)
+    layers = [template(name, model).layer for name in garment_classes]
+    if len(layers) != len(set(layers)):
+        raise ValueError(
+            f"garment classes {list(garment_classes)}: at most one upper and one lower garment"
+        )
+    nets = dict(parsers or {})
+    for name in [*garment_classes, "body"]:
+        if name not in nets:
+            loaded = load_pretrained("parser", name, model)
+            assert isinstance(loaded, ParserNet)
+            nets[name] = loaded
+    pose_net = pose_regressor or load_pretrained("pose", body=model)
+    shape_net = shape_regressor or load_pretrained("shape", body=model)
+    mesh = torch.from_numpy(vertices)[None]  # (1, V, 3)
+    with torch.no_grad():
+        pose = pose_net(mesh)
+        betas = shape_net(mesh)
+        smooth = model(betas.to(model.template.dtype), pose.to(model.template.dtype)).vertices
+        smooth = smooth.to(mesh.dtype)
+        under = nets["body"](mesh, smooth_body=smooth).vertices
+        garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
+    return ParsedMesh(
+        betas=betas[0].double().numpy(),
+        pose=pose[0].double().numpy(),
+        smooth_body=smooth[0].double().numpy(),
+        body=under[0].double().numpy(),
+        garments=garments,
+    )

@@ -1,0 +1,149 @@
+"""Size recommendation: predict a garment in every size on one body with
+SizerNet and pick a size from fit measures.
+
+For each size: the mean gap between garment and body (how loose it sits),
+the share of garment vertices within `TIGHT_MM` of the skin (where it
+clings) and the share inside the body (it would not go on). A size is
+ruled out when more than `MAX_INSIDE` of it is inside or more than
+`MAX_TIGHT` clings; of the others, the one whose mean gap is nearest the
+wanted fit's is recommended. The wanted gap is the training data's typical
+mean gap of S ("slim"), M ("regular") or L ("loose") for the class, kept
+in the SizerNet weights file.
+
+On the synthetic data every size is graded on the wearer's own body (M
+has the class's ease on everyone), so "regular" mostly gives M there;
+with garments of fixed sizes (real SIZER data) the same rule picks
+different sizes for different bodies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer import metrics
+from sizer.apps.parse import default_body
+from sizer.apps.resize import check_betas, check_size, resize_garment, sizer_net_for
+from sizer.body import BodyModel
+from sizer.data import SIZES
+from sizer.garments import garment_frame, template
+from sizer.geometry import signed_distances
+from sizer.models import SizerNet
+
+__all__ = ["FITS", "Recommendation", "SizeFit", "choose_size", "recommend"]
+
+TIGHT_MM = 2.0
+MAX_TIGHT = 0.3
+MAX_INSIDE = 0.02
+FITS = {"slim": "S", "regular": "M", "loose": "L"}
+
+
+@dataclass(frozen=True)
+class SizeFit:
+    """The predicted garment (m, 3) in one size and its fit measures."""
+
+    size: str
+    garment: NDArray[np.float64]
+    mean_gap_mm: float
+    tight_share: float
+    inside_share: float
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """Attributes: the recommended size, every size's fit, the wanted mean
+    gap (mm) and one line of reasons per size."""
+
+    size: str
+    fits: list[SizeFit]
+    target_gap_mm: float
+    reasons: list[str]
+
+
+def _typical(net: SizerNet, key: str) -> torch.Tensor:
+    if key not in net.typical:
+        raise ValueError(
+            f"the {net.garment_class} SizerNet has no {key!r} (only shipped weights and "
+            "files from training/export_weights.py carry the training data's typical fits)"
+        )
+    return net.typical[key]
+
+
+def recommend(
+    garment_class: str,
+    betas: Any,
+    pose: Any | None = None,
+    garment: Any | None = None,
+    size_in: str = "M",
+    fit: str = "regular",
+    body: BodyModel | None = None,
+    net: SizerNet | None = None,
+) -> Recommendation:
+    """Recommend a size of `garment_class` for the body `betas` (S,) in
+    `pose` (J, 3; default A-pose). `garment` (m, 3) is the person's own
+    garment in `size_in` (e.g. parsed from a scan); without one, the
+    training data's mean garment of `size_in` on this body stands in."""
+    if fit not in FITS:
+        raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
+    model = body if body is not None else default_body()
+    tpl = template(garment_class, model)
+    network = sizer_net_for(garment_class, model, net)
+    index_in = check_size(size_in, "size_in")
+    shape = torch.tensor(check_betas(betas, model), dtype=model.template.dtype)[None]
+    joints = None if pose is None else torch.tensor(np.asarray(pose), dtype=shape.dtype)[None]
+    frame = garment_frame(model, tpl, shape, joints)
+    if garment is None:
+        offsets = _typical(network, "mean_offsets")[index_in][None]
+        garment = frame.pose(offsets)[0].numpy()
+    predicted = resize_garment(
+        garment, garment_class, size_in, SIZES, shape[0].numpy(), pose, model, network
+    )
+    with torch.no_grad():
+        smooth = model(shape, joints).vertices[0].numpy()
+    faces = model.faces.numpy()
+    fits = []
+    for size, vertices in predicted.items():
+        distances = np.asarray(signed_distances(smooth, faces, vertices), dtype=np.float64)
+        fits.append(
+            SizeFit(
+                size=size,
+                garment=vertices,
+                mean_gap_mm=float(metrics.mean_gap(vertices, smooth, faces)),
+                tight_share=float(np.mean(distances < TIGHT_MM / 1000.0)),
+                inside_share=float(np.mean(distances < 0)),
+            )
+        )
+    target = float(_typical(network, "mean_gap_mm")[SIZES.index(FITS[fit])])
+    return choose_size(fits, target, fit)
+
+
+def choose_size(fits: list[SizeFit], target_gap_mm: float, fit: str = "regular") -> Recommendation:
+    """The rule of the module docstring over measured `fits` (in size
+    order), with the wanted mean gap `target_gap_mm`."""
+    if not fits:
+        raise ValueError("choose_size: no sizes to choose from")
+    reasons = []
+    candidates = []
+    for item in fits:
+        facts = (
+            f"{item.size}: mean gap {item.mean_gap_mm:.1f} mm ({fit} fit: {target_gap_mm:.1f} mm), "
+            f"{100 * item.tight_share:.0f} % within {TIGHT_MM:g} mm of the skin, "
+            f"{100 * item.inside_share:.1f} % inside the body"
+        )
+        if item.inside_share > MAX_INSIDE:
+            reasons.append(f"{facts}: too small, it would cut into the body")
+        elif item.tight_share > MAX_TIGHT:
+            reasons.append(f"{facts}: too tight")
+        else:
+            reasons.append(facts)
+            candidates.append(item)
+    if candidates:
+        chosen = min(candidates, key=lambda item: abs(item.mean_gap_mm - target_gap_mm))
+    else:
+        chosen = fits[-1]
+        reasons.append(f"every size is too tight; {chosen.size} is the largest")
+    return Recommendation(chosen.size, fits, target_gap_mm, reasons)

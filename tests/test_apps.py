@@ -1,0 +1,293 @@
+"""The applications and their commands on the tiny preset, with smoke-trained
+weights: shipped-weights round trip, parse, resize, resize-mesh,
+recommend, the demo, and bad input on the command line."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from sizer import body, garments, io
+from sizer.apps import SizeFit, parse_mesh, resize_garment
+from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
+from sizer.cli import main
+from sizer.data import SIZES, SizerDataset
+from sizer.models import ParserNet, SizerNet
+from sizer.models.pretrained import (
+    export_weights,
+    load_pretrained,
+    pretrained_classes,
+    read_pretrained,
+    typical_fits,
+)
+from sizer.training import load_model
+
+
+@pytest.fixture
+def weights(smoke_weights: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("SIZER_WEIGHTS", str(smoke_weights))
+    return smoke_weights
+
+
+@pytest.fixture(scope="module")
+def model() -> body.BodyModel:
+    return body.load("default")
+
+
+@pytest.fixture(scope="module")
+def sample(tiny_dataset: Path) -> dict[str, Any]:
+    return SizerDataset(tiny_dataset, split="test")[0]
+
+
+def _mesh_file(tmp_path: Path, vertices: torch.Tensor, faces: np.ndarray, name: str) -> Path:
+    path = tmp_path / name
+    io.save_mesh(path, vertices.numpy(), faces)
+    return path
+
+
+def test_exported_weights_rebuild_the_trained_network(
+    tiny_dataset: Path, tmp_path: Path, model: body.BodyModel
+) -> None:
+    from sizer.training import load_config, train
+    from sizer.training.cli import preset_path
+
+    config = load_config(
+        preset_path("parser-smoke"),
+        data=str(tiny_dataset),
+        out=str(tmp_path / "run"),
+        garment_class="t-shirt",
+        epochs=1,
+    )
+    train(config)
+    checkpoint = tmp_path / "run" / "checkpoint.pt"
+    shipped = export_weights(checkpoint, tmp_path / "parser-t-shirt.pt")
+    content = read_pretrained(shipped)
+    assert content.config["data"] == ""
+    assert content.config["out"] == ""
+    assert content.seconds > 0
+    assert {row["split"] for row in content.metrics} == {"train", "test"}
+    # Only learned parameters travel; buffers are rebuilt from the template.
+    assert "neighbours" not in content.parameters
+    assert "gate" in content.parameters
+    assert shipped.stat().st_size < checkpoint.stat().st_size
+    trained = load_model(checkpoint, model)
+    rebuilt = content.build(model)
+    registration = SizerDataset(tiny_dataset, split="test")[0]["registration"][None]
+    with torch.no_grad():
+        expected = trained(registration).vertices
+        found = rebuilt(registration).vertices
+    torch.testing.assert_close(found, expected, rtol=0, atol=0)
+
+
+def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyModel) -> None:
+    fits = typical_fits(tiny_dataset, "t-shirt", model)
+    tpl = garments.template("t-shirt", model)
+    training = SizerDataset(tiny_dataset, split="train", garment_class="t-shirt")
+    by_size: dict[str, list[torch.Tensor]] = {}
+    for index in range(len(training)):
+        item = training[index]
+        offsets = garments.garment_offsets(
+            model,
+            tpl,
+            item["garments"]["t-shirt"][None],
+            item["betas"][None],
+            item["pose"][None],
+            item["trans"][None],
+        )[0]
+        by_size.setdefault(item["sizes"]["t-shirt"], []).append(offsets)
+    assert fits["mean_offsets"].shape == (len(SIZES), tpl.num_vertices, 3)
+    for size, found in by_size.items():
+        expected = torch.stack(found).mean(0)
+        torch.testing.assert_close(
+            fits["mean_offsets"][SIZES.index(size)], expected.float(), atol=1e-5, rtol=0
+        )
+        assert np.isfinite(float(fits["mean_gap_mm"][SIZES.index(size)]))
+
+
+def test_load_pretrained_finds_and_checks(weights: Path, model: body.BodyModel) -> None:
+    assert pretrained_classes("sizer") == ["shorts", "t-shirt"]
+    assert "body" in pretrained_classes("parser")
+    net = load_pretrained("sizer", "t-shirt")
+    assert isinstance(net, SizerNet)
+    assert not net.training
+    assert set(net.typical) == {"mean_offsets", "mean_gap_mm"}
+    assert isinstance(load_pretrained("parser", "body"), ParserNet)
+    assert load_pretrained("pose")(torch.zeros(1, model.num_vertices, 3)).shape == (
+        1,
+        model.num_joints,
+        3,
+    )
+    with pytest.raises(ValueError, match="kind"):
+        load_pretrained("dresser", "t-shirt")
+    with pytest.raises(ValueError, match=r"no shipped sizer weights for 'coat'.*t-shirt"):
+        load_pretrained("sizer", "coat")
+    # Another body model (the rest shape moved): refused before any use.
+    other = body.BodyModel(dataclasses.replace(model.data, template=model.data.template + 0.01))
+    with pytest.raises(ValueError, match="trained on body model"):
+        load_pretrained("sizer", "t-shirt", other)
+
+
+def test_parse_command_matches_the_networks(
+    weights: Path, tmp_path: Path, sample: dict[str, Any], model: body.BodyModel
+) -> None:
+    mesh = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
+    out = tmp_path / "parsed"
+    assert main(["parse", str(mesh), "-o", str(out), "--classes", "t-shirt", "shorts"]) == 0
+    registration = io.load_mesh(mesh).vertices
+    parser = load_pretrained("parser", "t-shirt")
+    with torch.no_grad():
+        expected = parser(torch.from_numpy(registration)[None]).vertices[0].numpy()
+    shirt = io.load_mesh(out / "t-shirt.obj")
+    np.testing.assert_allclose(shirt.vertices, expected, atol=1e-5)
+    assert (
+        io.load_mesh(out / "shorts.obj").num_vertices
+        == garments.template("shorts", model).num_vertices
+    )
+    assert io.load_mesh(out / "body.obj").num_vertices == model.num_vertices
+    params = json.loads((out / "parse.json").read_text())
+    assert len(params["betas"]) == model.num_betas
+    assert np.asarray(params["pose"]).shape == (model.num_joints, 3)
+    parsed = parse_mesh(registration, ["t-shirt", "shorts"], model)
+    np.testing.assert_allclose(parsed.garments["t-shirt"], expected, atol=1e-5)
+
+
+def test_resize_commands(
+    weights: Path, tmp_path: Path, sample: dict[str, Any], model: body.BodyModel
+) -> None:
+    tpl = garments.template("t-shirt", model)
+    garment = _mesh_file(tmp_path, sample["garments"]["t-shirt"], tpl.faces, "shirt.obj")
+    betas = [f"{value:.6f}" for value in sample["betas"].tolist()]
+    out = tmp_path / "resized"
+    args = ["resize", str(garment), "--class", "t-shirt", "--from", "M", "--to", "S", "XL"]
+    assert main([*args, "--betas", *betas, "-o", str(out)]) == 0
+    net = load_pretrained("sizer", "t-shirt")
+    assert isinstance(net, SizerNet)
+    with torch.no_grad():
+        expected = net(
+            torch.from_numpy(io.load_mesh(garment).vertices)[None],
+            torch.tensor([[float(b) for b in betas]]),
+            torch.tensor([SIZES.index("M")]),
+            torch.tensor([SIZES.index("XL")]),
+        )[0].numpy()
+    np.testing.assert_allclose(io.load_mesh(out / "t-shirt-XL.obj").vertices, expected, atol=1e-5)
+    assert (out / "t-shirt-S.obj").is_file()
+    found = resize_garment(io.load_mesh(garment).vertices, "t-shirt", "M", ["XL"], betas, None)
+    np.testing.assert_allclose(found["XL"], expected, atol=1e-5)
+
+    clothed = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
+    tandem = tmp_path / "tandem"
+    tandem_args = ["resize-mesh", str(clothed), "--classes", "t-shirt", "shorts"]
+    assert main([*tandem_args, "--to", "L", "-o", str(tandem)]) == 0
+    for name in ("body", "t-shirt", "t-shirt-L", "shorts", "shorts-L"):
+        assert (tandem / f"{name}.obj").is_file()
+
+
+def test_choose_size_follows_its_rule() -> None:
+    empty = np.zeros((1, 3))
+
+    def fit(size: str, gap: float, tight: float = 0.0, inside: float = 0.0) -> SizeFit:
+        return SizeFit(size, empty, gap, tight, inside)
+
+    fits = [fit("S", 4.0, inside=2 * MAX_INSIDE), fit("M", 7.0), fit("L", 12.0), fit("XL", 20.0)]
+    chosen = choose_size(fits, 10.0)
+    assert chosen.size == "L"  # nearest 10 mm among the sizes that fit
+    assert "cut into the body" in chosen.reasons[0]
+    assert choose_size(fits, 5.0).size == "M"  # S is nearer but cuts in
+    tight = [fit("S", 9.0, tight=2 * MAX_TIGHT), fit("M", 12.0)]
+    assert choose_size(tight, 9.0).size == "M"
+    assert "too tight" in choose_size(tight, 9.0).reasons[0]
+    none = [fit("S", 1.0, inside=0.5), fit("M", 2.0, inside=0.5)]
+    result = choose_size(none, 9.0)
+    assert result.size == "M"
+    assert "largest" in result.reasons[-1]
+
+
+def test_recommend_command(
+    weights: Path,
+    tmp_path: Path,
+    sample: dict[str, Any],
+    model: body.BodyModel,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["recommend", "--class", "t-shirt", "--betas", "0.5", "-0.2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split(": ")[1] in SIZES
+    assert [line.strip().split(":")[0] for line in lines[1:5]] == list(SIZES)
+    clothed = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
+    args = ["recommend", "--class", "t-shirt", "--mesh", str(clothed), "--also", "shorts"]
+    assert main([*args, "--fit", "loose"]) == 0
+    assert "loose fit" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["resize", "{shirt}", "--class", "t-shirt", "--to", "XXL", "-o", "{out}"], "'XXL'"),
+        (["resize", "{shirt}", "--class", "sweater", "--to", "L", "-o", "{out}"], "'sweater'"),
+        (["parse", "{shirt}", "-o", "{out}", "--classes", "t-shirt"], "vertices but the body"),
+        (["resize", "{clothed}", "--class", "t-shirt", "--to", "L", "-o", "{out}"], "template"),
+        (["parse", "{missing}", "-o", "{out}", "--classes", "t-shirt"], "no such file"),
+        (["parse", "{broken}", "-o", "{out}", "--classes", "t-shirt"], "broken.obj"),
+        (["parse", "{clothed}", "-o", "{out}"], "--classes"),
+        (["recommend", "--class", "t-shirt", "--betas", *["0"] * 30], "betas"),
+    ],
+)
+def test_bad_input_is_one_line(
+    weights: Path,
+    tmp_path: Path,
+    sample: dict[str, Any],
+    model: body.BodyModel,
+    capsys: pytest.CaptureFixture[str],
+    args: list[str],
+    message: str,
+) -> None:
+    files = {
+        "shirt": _mesh_file(
+            tmp_path,
+            sample["garments"]["t-shirt"],
+            garments.template("t-shirt", model).faces,
+            "shirt.obj",
+        ),
+        "clothed": _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "c.obj"),
+        "missing": tmp_path / "missing.obj",
+        "broken": tmp_path / "broken.obj",
+        "out": tmp_path / "out",
+    }
+    files["broken"].write_text("v 1 2\nf 1 2 3\n")
+    assert main([arg.format(**files) for arg in args]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1, error
+    assert message in error
+    assert "Traceback" not in error
+
+
+def test_demo_writes_everything(weights: Path, tmp_path: Path) -> None:
+    from sizer.apps.demo import run_demo
+
+    result = run_demo(tmp_path / "demo", outfit=("t-shirt", "shorts"), sizes=("M", "L"))
+    for name in (
+        "summary.md",
+        "viewer.html",
+        "input.png",
+        "parsed.png",
+        "resized-M.png",
+        "resized-L.png",
+        "heatmap-t-shirt.png",
+        "parse-error-shorts.png",
+        "meshes/t-shirt-L.obj",
+        "meshes/shorts-M-draped.obj",
+        "meshes/body.obj",
+    ):
+        assert (result.out / name).is_file(), name
+    summary = (result.out / "summary.md").read_text()
+    assert "| t-shirt | L |" in summary
+    assert "**shorts:" in summary
+    viewer = (result.out / "viewer.html").read_text()
+    assert "http://" not in viewer
+    assert "https://" not in viewer
