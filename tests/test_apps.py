@@ -152,9 +152,33 @@ def test_parse_command_matches_the_networks(
     assert io.load_mesh(out / "body.obj").num_vertices == model.num_vertices
     params = json.loads((out / "parse.json").read_text())
     assert len(params["betas"]) == model.num_betas
+    assert len(params["trans"]) == 3
     assert np.asarray(params["pose"]).shape == (model.num_joints, 3)
     parsed = parse_mesh(registration, ["t-shirt", "shorts"], model)
     np.testing.assert_allclose(parsed.garments["t-shirt"], expected, atol=1e-5)
+
+
+def test_parsing_follows_a_moved_mesh(
+    weights: Path, sample: dict[str, Any], model: body.BodyModel
+) -> None:
+    # Regressors see centred meshes and W rows are convex, so moving the
+    # input moves every output by as much.
+    registration = sample["registration"].double().numpy()
+    shift = np.array([0.4, -0.3, 0.2])
+    here = parse_mesh(registration, ["t-shirt", "shorts"], model)
+    there = parse_mesh(registration + shift, ["t-shirt", "shorts"], model)
+    np.testing.assert_allclose(there.trans - here.trans, shift, atol=1e-4)
+    np.testing.assert_allclose(there.betas, here.betas, atol=1e-4)
+    for name in ("t-shirt", "shorts"):
+        np.testing.assert_allclose(there.garments[name], here.garments[name] + shift, atol=1e-4)
+    np.testing.assert_allclose(there.body, here.body + shift, atol=1e-4)
+    moved = resize_garment(
+        there.garments["t-shirt"], "t-shirt", "M", ["L"], there.betas, there.pose, trans=there.trans
+    )
+    still = resize_garment(
+        here.garments["t-shirt"], "t-shirt", "M", ["L"], here.betas, here.pose, trans=here.trans
+    )
+    np.testing.assert_allclose(moved["L"], still["L"] + shift, atol=1e-3)
 
 
 def test_resize_commands(

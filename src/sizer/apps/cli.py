@@ -24,18 +24,20 @@ def _registered_mesh(path: Path, body: Any) -> Any:
     return check_registration(mesh.vertices, body, name=str(path))
 
 
-def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any]:
-    """β and θ from --betas or --params (a parse.json), θ from --params only."""
+def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
+    """β, θ and the translation from --betas or --params (a parse.json);
+    θ and the translation from --params only."""
     from sizer.apps.resize import check_betas
 
     if args.params is not None:
         try:
             values = json.loads(args.params.read_text())
             betas, pose = values["betas"], np.asarray(values["pose"], dtype=np.float64)
+            trans = np.asarray(values["trans"], dtype=np.float64)
         except (json.JSONDecodeError, KeyError, TypeError) as error:
             raise ValueError(f"{args.params}: not a parse.json ({error})") from None
-        return check_betas(betas, body), pose
-    return check_betas(args.betas or [0.0], body), None
+        return check_betas(betas, body), pose, trans
+    return check_betas(args.betas or [0.0], body), None, None
 
 
 def _classes(args: argparse.Namespace) -> list[str]:
@@ -64,11 +66,15 @@ def _parse(args: argparse.Namespace) -> int:
     io.save_mesh(args.out / "smooth_body.obj", parsed.smooth_body, faces)
     for name, garment in parsed.garments.items():
         io.save_mesh(args.out / f"{name}.obj", garment, template(name, body).faces)
-    values = {"betas": parsed.betas.tolist(), "pose": parsed.pose.tolist()}
+    values = {
+        "betas": parsed.betas.tolist(),
+        "pose": parsed.pose.tolist(),
+        "trans": parsed.trans.tolist(),
+    }
     (args.out / "parse.json").write_text(json.dumps(values, indent=1))
     print(
         f"wrote body.obj, smooth_body.obj, {', '.join(f'{c}.obj' for c in classes)} and "
-        f"parse.json (betas, pose) to {args.out}"
+        f"parse.json (betas, pose, trans) to {args.out}"
     )
     return 0
 
@@ -80,10 +86,12 @@ def _resize(args: argparse.Namespace) -> int:
     from sizer.garments import template
 
     body = default_body()
-    betas, pose = _body_parameters(args, body)
+    betas, pose, trans = _body_parameters(args, body)
     tpl = template(args.garment_class, body)
     garment = io.load_mesh(args.garment).vertices
-    resized = resize_garment(garment, args.garment_class, args.size_in, args.to, betas, pose, body)
+    resized = resize_garment(
+        garment, args.garment_class, args.size_in, args.to, betas, pose, body, trans=trans
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     for size, vertices in resized.items():
         io.save_mesh(args.out / f"{args.garment_class}-{size}.obj", vertices, tpl.faces)
@@ -124,10 +132,13 @@ def _recommend(args: argparse.Namespace) -> int:
     if args.mesh is not None:
         classes = [args.garment_class, *(args.also or [])]
         parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, body)
-        betas, pose, garment = parsed.betas, parsed.pose, parsed.garments[args.garment_class]
+        betas, pose, trans = parsed.betas, parsed.pose, parsed.trans
+        garment = parsed.garments[args.garment_class]
     else:
-        betas, pose = _body_parameters(args, body)
-    result = recommend(args.garment_class, betas, pose, garment, args.size_in, args.fit, body)
+        betas, pose, trans = _body_parameters(args, body)
+    result = recommend(
+        args.garment_class, betas, pose, garment, args.size_in, args.fit, body, trans=trans
+    )
     print(f"{args.garment_class}: {result.size}")
     for reason in result.reasons:
         print(f"  {reason}")
@@ -157,7 +168,7 @@ def add_commands(commands: Any) -> None:
         description="Parse MESH (an .obj/.ply registered to the body model: same vertex "
         "count and order) with the shipped pose/shape regressors and ParserNets; write the "
         "body under the clothing, the smooth body, each garment (OBJ) and parse.json "
-        "(betas, pose) to OUT.",
+        "(betas, pose, trans) to OUT.",
     )
     parse.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
     parse.add_argument("-o", "--out", type=Path, required=True, help="output directory")

@@ -103,14 +103,19 @@ def run_demo(
     started = time.perf_counter()
     parsed = parse_mesh(registration, outfit, body)
     resized = {
-        name: resize_garment(garment, name, "M", sizes, parsed.betas, parsed.pose, body)
+        name: resize_garment(
+            garment, name, "M", sizes, parsed.betas, parsed.pose, body, trans=parsed.trans
+        )
         for name, garment in parsed.garments.items()
     }
     from_truth = {
         name: resize_garment(draped["M"][f"garment/{name}"], name, "M", sizes, betas, None, body)
         for name in outfit
     }
-    advice = {name: recommend(name, parsed.betas, parsed.pose, body=body) for name in outfit}
+    advice = {
+        name: recommend(name, parsed.betas, parsed.pose, body=body, trans=parsed.trans)
+        for name in outfit
+    }
     seconds["parse, resize, recommend"] = time.perf_counter() - started
 
     started = time.perf_counter()

@@ -24,13 +24,17 @@ class ParsedMesh:
     """Attributes:
     betas: (S,) the regressed shape β̂.
     pose: (J, 3) the regressed pose θ̂ (axis-angle).
-    smooth_body: (V, 3) the smooth body `M(β̂, θ̂, 0)`.
+    trans: (3,) where the body is: the mean offset of the uncovered
+        skin (vertices no worn garment covers) from `M(β̂, θ̂, 0)` at the
+        origin (the regressors see centred meshes).
+    smooth_body: (V, 3) the smooth body `M(β̂, θ̂, 0)` moved by `trans`.
     body: (V, 3) the body under the clothing, `f^B`.
     garments: class -> (m, 3) each parsed garment layer, `f^g`.
     """
 
     betas: NDArray[np.float64]
     pose: NDArray[np.float64]
+    trans: NDArray[np.float64]
     smooth_body: NDArray[np.float64]
     body: NDArray[np.float64]
     garments: dict[str, NDArray[np.float64]] = field(default_factory=dict)
@@ -92,16 +96,24 @@ def parse_mesh(
     pose_net = pose_regressor or load_pretrained("pose", body=model)
     shape_net = shape_regressor or load_pretrained("shape", body=model)
     mesh = torch.from_numpy(vertices)[None]  # (1, V, 3)
+    covered = np.zeros(model.num_vertices, dtype=bool)
+    for name in garment_classes:
+        tpl = template(name, model)
+        covered[np.unique(tpl.body_indices[tpl.body_barycentric > 0])] = True
+    skin = torch.from_numpy(np.flatnonzero(~covered))
     with torch.no_grad():
         pose = pose_net(mesh)
         betas = shape_net(mesh)
         smooth = model(betas.to(model.template.dtype), pose.to(model.template.dtype)).vertices
         smooth = smooth.to(mesh.dtype)
+        trans = (mesh[0, skin] - smooth[0, skin]).mean(dim=0)  # (3,)
+        smooth = smooth + trans
         under = nets["body"](mesh, smooth_body=smooth).vertices
         garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
     return ParsedMesh(
         betas=betas[0].double().numpy(),
         pose=pose[0].double().numpy(),
+        trans=trans.double().numpy(),
         smooth_body=smooth[0].double().numpy(),
         body=under[0].double().numpy(),
         garments=garments,

@@ -82,11 +82,13 @@ def recommend(
     fit: str = "regular",
     body: BodyModel | None = None,
     net: SizerNet | None = None,
+    trans: Any | None = None,
 ) -> Recommendation:
     """Recommend a size of `garment_class` for the body `betas` (S,) in
-    `pose` (J, 3; default A-pose). `garment` (m, 3) is the person's own
-    garment in `size_in` (e.g. parsed from a scan); without one, the
-    training data's mean garment of `size_in` on this body stands in."""
+    `pose` (J, 3; default A-pose) at `trans` (3,; default 0). `garment`
+    (m, 3) is the person's own garment in `size_in` (e.g. parsed from a
+    scan); without one, the training data's mean garment of `size_in` on
+    this body stands in."""
     if fit not in FITS:
         raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
     model = body if body is not None else default_body()
@@ -95,15 +97,16 @@ def recommend(
     index_in = check_size(size_in, "size_in")
     shape = torch.tensor(check_betas(betas, model), dtype=model.template.dtype)[None]
     joints = None if pose is None else torch.tensor(np.asarray(pose), dtype=shape.dtype)[None]
-    frame = garment_frame(model, tpl, shape, joints)
+    shift = None if trans is None else torch.tensor(np.asarray(trans), dtype=shape.dtype)[None]
+    frame = garment_frame(model, tpl, shape, joints, shift)
     if garment is None:
         offsets = _typical(network, "mean_offsets")[index_in][None]
         garment = frame.pose(offsets)[0].numpy()
     predicted = resize_garment(
-        garment, garment_class, size_in, SIZES, shape[0].numpy(), pose, model, network
+        garment, garment_class, size_in, SIZES, shape[0].numpy(), pose, model, network, trans
     )
     with torch.no_grad():
-        smooth = model(shape, joints).vertices[0].numpy()
+        smooth = model(shape, joints, trans=shift).vertices[0].numpy()
     faces = model.faces.numpy()
     fits = []
     for size, vertices in predicted.items():

@@ -71,10 +71,12 @@ def resize_garment(
     pose: Any | None = None,
     body: BodyModel | None = None,
     net: SizerNet | None = None,
+    trans: Any | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """`garment` (m, 3), of class `garment_class` in `size_in` on the body
-    `betas` (S,) and `pose` (J, 3) (default: the A-pose), in each size of
-    `sizes_out`: {size: (m, 3)}. `net` defaults to the shipped SizerNet."""
+    `betas` (S,), `pose` (J, 3) (default: the A-pose) and `trans` (3,)
+    (default: 0), in each size of `sizes_out`: {size: (m, 3)}. `net`
+    defaults to the shipped SizerNet."""
     model = body if body is not None else default_body()
     tpl = template(garment_class, model)
     vertices = np.asarray(garment, dtype=np.float32)
@@ -90,6 +92,9 @@ def resize_garment(
     joints = np.zeros((model.num_joints, 3)) if pose is None else np.asarray(pose, dtype=np.float64)
     if joints.shape != (model.num_joints, 3):
         raise ValueError(f"pose: expected ({model.num_joints}, 3), got {joints.shape}")
+    shift = np.zeros(3) if trans is None else np.asarray(trans, dtype=np.float64)
+    if shift.shape != (3,):
+        raise ValueError(f"trans: expected (3,), got {shift.shape}")
     network = sizer_net_for(garment_class, model, net)
     count = len(indices_out)
     with torch.no_grad():
@@ -99,6 +104,7 @@ def resize_garment(
             torch.full((count,), index_in),
             torch.tensor(indices_out),
             torch.tensor(joints, dtype=torch.float32)[None].expand(count, -1, -1),
+            torch.tensor(shift, dtype=torch.float32)[None].expand(count, -1),
         )
     return {size: resized[i].double().numpy() for i, size in enumerate(sizes_out)}
 
@@ -140,6 +146,7 @@ def resize_mesh(
             parsed.pose,
             model,
             (sizer_nets or {}).get(name),
+            parsed.trans,
         )
         for name, garment in parsed.garments.items()
     }

@@ -3,6 +3,7 @@
 from sizer.models.features import farthest_points, size_one_hot, vertex_normals
 from sizer.models.parser import ParserNet, ParserOutput
 from sizer.models.poseshape import PoseRegressor, ShapeRegressor
+from sizer.models.pretrained import load_pretrained, pretrained_classes
 from sizer.models.sizer_net import SizerNet
 
 __all__ = [
@@ -12,6 +13,8 @@ __all__ = [
     "ShapeRegressor",
     "SizerNet",
     "farthest_points",
+    "load_pretrained",
+    "pretrained_classes",
     "size_one_hot",
     "vertex_normals",
 ]
