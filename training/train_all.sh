@@ -11,13 +11,13 @@ py=${PYTHON:-python}
 export OMP_NUM_THREADS=1 PYTHONWARNINGS=ignore
 
 queue_a() {
-    $py training/train_poseshape.py --data "$data" --out "$runs/poseshape" --epochs 15 --lr 1e-3
+    $py training/train_poseshape.py --data "$data" --out "$runs/poseshape" --epochs 40 --lr 1e-3
     $py training/train_parser.py --data "$data" --out "$runs/parser-t-shirt" \
         --garment-class t-shirt --epochs 15 --lr 1e-3
     $py training/train_parser.py --data "$data" --out "$runs/parser-pants" \
         --garment-class pants --epochs 6 --lr 1e-3
     $py training/train_parser.py --data "$data" --out "$runs/parser-body" \
-        --garment-class body --epochs 3 --lr 1e-3 --max-samples 400
+        --garment-class body --epochs 2 --lr 1e-3
 }
 
 queue_b() {

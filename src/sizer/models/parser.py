@@ -17,7 +17,7 @@ Two architectures predict the logits of `W`:
 Both start at the template's cut-out `W = I^g` (the `body_weights` rows;
 Fig. 3 of the paper): `W = (1 - a) I^g + a S` with `S` the softmax of the
 predicted logits plus `log(I^g + 0.01)` (a blurred cut-out) and a learned
-gate `a = sigmoid(1000 g)` that starts at 8e-7, so an untrained network
+gate `a = sigmoid(100 g)` that starts at 8e-7, so an untrained network
 reproduces `I^g M` to ~1e-8 m. (A softmax alone can only approach the
 cut-out by pushing the other neighbours' weights to nearly zero, where
 their gradients vanish.) While the gate is closed, the gradient reaching
@@ -25,7 +25,10 @@ their gradients vanish.) While the gate is closed, the gradient reaching
 training also supervises the softmax branch alone (`soft_vertices = S M`,
 the "soft" loss term; the paper's pretraining of `W` towards `I^g` plays
 the same part); once `S` beats the cut-out the gate opens, within about
-`14 / (1000 lr)` Adam steps. `W` stays convex: a mix of two convex rows.
+`14 / (100 lr)` Adam steps (a larger scale opens it sooner, but Adam's
+steps of about `scale · lr` in the gate's logit then make it flicker
+between open and closed: at 1000 and lr 1e-3 the validation error jumped
+by 1.3 mm between epochs). `W` stays convex: a mix of two convex rows.
 The body network's neighbourhoods get one more slot, the smooth body
 vertex from the pose/shape regressors, which holds the whole cut-out
 weight: covered regions keep the smooth body, and training moves visible
@@ -50,7 +53,7 @@ from sizer.models.features import farthest_points, vertex_normals, zero_linear
 __all__ = ["ParserNet", "ParserOutput"]
 
 SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
-GATE_SCALE = 1000.0  # scales the gate's parameter so Adam opens it in ~14 / (1000 lr) steps
+GATE_SCALE = 100.0  # scales the gate's parameter so Adam opens it in ~14 / (100 lr) steps
 GATE_START = -14.0  # sigmoid(-14) = 8e-7
 GLOBAL_POINTS = 1024
 
