@@ -8,8 +8,10 @@ Two architectures predict the logits of `W`:
   that vertex's neighbourhood (positions relative to its cut-out point and
   normals of the K neighbours, in the fixed geodesic order), its rest
   position on the template, and a global code of the whole mesh (a
-  PointNet over 1,024 evenly spread vertices). About 0.1 M parameters for
-  any garment.
+  PointNet over 1,024 evenly spread vertices), plus a learned logit per
+  vertex and neighbour (an input-independent part of `W`). About 0.1 M
+  shared parameters and `m K` per-vertex ones (0.33 M in all for the
+  t-shirt).
 - `"dense"` (paper-faithful): the flattened input mesh features (vertices
   and normals) through fully connected layers to K logits per output
   vertex. Its last layer alone has `hidden · m · K` weights.
@@ -165,6 +167,11 @@ class ParserNet(nn.Module):
         slots = neighbours.shape[1]
         if arch == "local":
             self.global_code = _PointNet(6, code)
+            # What one network shared by every vertex cannot say from smooth
+            # inputs: each vertex's own preference among its neighbours,
+            # learned from data (the dense network's last-layer bias plays
+            # this part there). Zero, so the start is unchanged.
+            self.vertex_logits = nn.Parameter(torch.zeros(count, slots))
             self.net = nn.Sequential(
                 nn.Linear(6 * slots + 3 + code, hidden),
                 nn.ReLU(),
@@ -239,7 +246,7 @@ class ParserNet(nn.Module):
                 ],
                 dim=-1,
             )
-            logits = self.net(features)  # (B, m, K)
+            logits = self.net(features) + self.vertex_logits  # (B, m, K)
         else:
             flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
             logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
