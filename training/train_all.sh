@@ -18,13 +18,24 @@ queue_a() {
         --garment-class pants --epochs 6 --lr 1e-3
     $py training/train_parser.py --data "$data" --out "$runs/parser-body" \
         --garment-class body --epochs 2 --lr 1e-3
+    for class in polo shirt; do
+        $py training/train_parser.py --data "$data" --out "$runs/parser-$class" \
+            --garment-class $class --epochs 15 --lr 1e-3
+    done
+    $py training/train_parser.py --data "$data" --out "$runs/parser-shorts" \
+        --garment-class shorts --epochs 6 --lr 1e-3
 }
 
 queue_b() {
-    $py training/train_sizer.py --data "$data" --out "$runs/sizer-t-shirt" \
-        --garment-class t-shirt --epochs 10 --lr 1e-3
-    $py training/train_sizer.py --data "$data" --out "$runs/sizer-pants" \
-        --garment-class pants --epochs 5 --lr 1e-3 --max-samples 1000
+    for class in t-shirt polo shirt; do
+        $py training/train_sizer.py --data "$data" --out "$runs/sizer-$class" \
+            --garment-class $class --epochs 10 --lr 1e-3
+    done
+    # Lower garments come in more outfits per subject, so many more pairs.
+    for class in pants shorts; do
+        $py training/train_sizer.py --data "$data" --out "$runs/sizer-$class" \
+            --garment-class $class --epochs 5 --lr 1e-3 --max-samples 1000
+    done
     # Table 1's comparison columns (not shipped).
     $py training/train_parser.py --data "$data" --out "$runs/parser-dense-t-shirt" \
         --garment-class t-shirt --preset parser-dense --epochs 5 --lr 1e-3

@@ -58,6 +58,11 @@ SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
 GATE_SCALE = 100.0  # scales the gate's parameter so Adam opens it in ~14 / (100 lr) steps
 GATE_START = -14.0  # sigmoid(-14) = 8e-7
 GLOBAL_POINTS = 1024
+# Scales the per-vertex logits' parameters: Adam moves a parameter by about
+# lr a step, and at lr 1e-3 unscaled logits moved 0.25 in an epoch of the
+# t-shirt, far slower than the dense network's last layer (whose logits
+# sum 256 such moves).
+VERTEX_LOGIT_SCALE = 100.0
 
 
 @dataclass
@@ -246,7 +251,7 @@ class ParserNet(nn.Module):
                 ],
                 dim=-1,
             )
-            logits = self.net(features) + self.vertex_logits  # (B, m, K)
+            logits = self.net(features) + VERTEX_LOGIT_SCALE * self.vertex_logits  # (B, m, K)
         else:
             flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
             logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
