@@ -111,7 +111,7 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
 
 
 def test_load_pretrained_finds_and_checks(weights: Path, model: body.BodyModel) -> None:
-    assert pretrained_classes("sizer") == ["shorts", "t-shirt"]
+    assert {"shorts", "t-shirt"} <= set(pretrained_classes("sizer"))  # smoke and shipped
     assert "body" in pretrained_classes("parser")
     net = load_pretrained("sizer", "t-shirt")
     assert isinstance(net, SizerNet)
@@ -302,6 +302,7 @@ def test_demo_writes_everything(weights: Path, tmp_path: Path) -> None:
         "parsed.png",
         "resized-M.png",
         "resized-L.png",
+        "sizes.png",
         "heatmap-t-shirt.png",
         "parse-error-shorts.png",
         "meshes/t-shirt-L.obj",

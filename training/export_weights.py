@@ -8,8 +8,8 @@ Every RUNS/<name>/checkpoint.pt of the ParserNet (local architecture),
 SizerNet and pose/shape tasks becomes OUT/<task>-<class>.pt (the
 regressors: OUT/poseshape.pt); SizerNet files also get the training split's
 typical fits per size (`sizer.models.pretrained.typical_fits`). Runs of
-other architectures (dense, FC: the Table 1 comparison) are listed in the
-card but not shipped.
+other architectures (dense, FC: the Table 1 comparison) and runs named by
+`--hold` are listed in the card but not shipped.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from sizer import body as body_models
-from sizer.data import SizerDataset
+from sizer.data import SizePairs, SizerDataset
 from sizer.models.pretrained import export_weights, read_pretrained, typical_fits
 from sizer.training import load_checkpoint
 
@@ -37,6 +37,9 @@ def main() -> int:
     parser.add_argument("--data", type=Path, required=True, help="the dataset they trained on")
     parser.add_argument("--out", type=Path, default=Path("src/sizer/models/weights"))
     parser.add_argument("--card", type=Path, default=Path("docs/models.md"))
+    parser.add_argument(
+        "--hold", nargs="*", default=[], metavar="RUN", help="runs to list but not ship"
+    )
     args = parser.parse_args()
     body = body_models.load("default")
     rows = []
@@ -45,7 +48,7 @@ def main() -> int:
         config, identity = content["config"], content["identity"]
         task, garment_class = config["task"], config["garment_class"]
         arch = config["model"].get("arch", "local") if task == "parser" else "-"
-        shipped = task != "parser" or arch == "local"
+        shipped = (task != "parser" or arch == "local") and checkpoint.parent.name not in args.hold
         name = "poseshape.pt" if task == "poseshape" else f"{task}-{garment_class}.pt"
         target = args.out / name if shipped else args.runs / checkpoint.parent.name / name
         extras = typical_fits(args.data, garment_class, body) if task == "sizer" else None
@@ -53,23 +56,23 @@ def main() -> int:
         if identity["body_model"] != read_pretrained(target).identity["body_model"]:
             raise SystemExit(f"{target}: identity lost in export")
         last = content["metrics"][-1]
-        train_samples = len(
-            SizerDataset(
-                args.data,
-                split="train",
-                garment_class=garment_class if garment_class not in ("", "body") else None,
-            )
-        )
+        if task == "sizer":
+            train_items = len(SizePairs(args.data, garment_class, split="train"))
+        else:
+            name_filter = garment_class if garment_class not in ("", "body") else None
+            train_items = len(SizerDataset(args.data, split="train", garment_class=name_filter))
+        if config["max_samples"]:
+            train_items = min(train_items, config["max_samples"])
         rows.append(
             "| "
             + " | ".join(
                 [
-                    f"`{name}`" if shipped else f"{name} (not shipped)",
+                    f"`{name}`" if shipped else f"run {checkpoint.parent.name} (not shipped)",
                     task if task != "parser" else f"parser ({arch})",
                     garment_class or "-",
                     f"{_parameters(target):,}",
                     f"{target.stat().st_size / 1e6:.2f} MB",
-                    str(train_samples),
+                    str(train_items),
                     str(content["epoch"] + 1),
                     f"{config['lr']:g}",
                     str(config["batch_size"]),
@@ -81,7 +84,7 @@ def main() -> int:
         )
         print(f"exported {checkpoint} -> {target}")
     header = (
-        "| file | model | class | parameters | size | training samples | epochs | lr | batch "
+        "| file | model | class | parameters | size | training items | epochs | lr | batch "
         "| validation V_err (mm) | training time (min) |\n"
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     )

@@ -17,7 +17,7 @@ queue_a() {
     $py training/train_parser.py --data "$data" --out "$runs/parser-pants" \
         --garment-class pants --epochs 6 --lr 1e-3
     $py training/train_parser.py --data "$data" --out "$runs/parser-body" \
-        --garment-class body --epochs 2 --lr 1e-3
+        --garment-class body --epochs 1 --lr 3e-3 --max-samples 800
     for class in polo shirt; do
         $py training/train_parser.py --data "$data" --out "$runs/parser-$class" \
             --garment-class $class --epochs 15 --lr 1e-3
@@ -50,4 +50,5 @@ queue_b > "$runs/queue_b.log" 2>&1 &
 second=$!
 wait $first
 wait $second
-$py training/export_weights.py --runs "$runs" --data "$data"
+# The polo parser's gate never opened (it is its cut-out; docs/models.md).
+$py training/export_weights.py --runs "$runs" --data "$data" --hold parser-polo

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from PIL import Image, ImageDraw
 
 from sizer import io, metrics
 from sizer.apps.parse import default_body, parse_mesh
@@ -28,7 +29,7 @@ from sizer.apps.resize import resize_garment
 from sizer.data import SIZES
 from sizer.garments import template
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer
-from sizer.viz import Layer, save_heatmap, save_views
+from sizer.viz import Layer, render, save_heatmap, save_views
 
 __all__ = ["DEMO_OUTFIT", "DemoResult", "run_demo"]
 
@@ -140,9 +141,17 @@ def run_demo(
 
     save_views(folder / "input.png", [Layer(registration, faces, (0.75, 0.75, 0.75))])
     save_views(folder / "parsed.png", outfit_layers(parsed.garments, parsed.body))
+    strip = []
     for size in sizes:
         garments = {name: resized[name][size] for name in outfit}
-        save_views(folder / f"resized-{size}.png", outfit_layers(garments, parsed.body), ("front",))
+        layers = outfit_layers(garments, parsed.body)
+        save_views(folder / f"resized-{size}.png", layers, ("front",))
+        strip.append(render(layers, "front", 384))
+    sheet = Image.new("RGB", (384 * len(strip), 384), (255, 255, 255))
+    for index, (size, image) in enumerate(zip(sizes, strip, strict=True)):
+        ImageDraw.Draw(image).text((12, 12), size, fill=(0, 0, 0))
+        sheet.paste(image, (384 * index, 0))
+    sheet.save(folder / "sizes.png")
     viewer_layers = [
         ViewerLayer("input (size M)", registration, faces, (0.75, 0.75, 0.75)),
         ViewerLayer("parsed body", parsed.body, faces, SKIN),
@@ -229,7 +238,7 @@ def run_demo(
     lines += ["", "## Files", ""]
     lines += [
         "- `viewer.html`: every mesh, interactive, no network needed",
-        "- `input.png`, `parsed.png`, `resized-<size>.png`: renders",
+        "- `input.png`, `parsed.png`, `resized-<size>.png`, `sizes.png`: renders",
         f"- `heatmap-<class>.png`: per-vertex change from {sizes[0]} to {sizes[-1]}",
         "- `parse-error-<class>.png`: per-vertex parsing error",
         "- `meshes/`: the input, the parsed body and garments, every resized and draped size",
