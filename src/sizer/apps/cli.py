@@ -160,6 +160,11 @@ def _size(parser: argparse.ArgumentParser, *flags: str, **options: Any) -> None:
     parser.add_argument(*flags, metavar="SIZE", **options)
 
 
+def _size_options(parser: argparse.ArgumentParser) -> None:
+    _size(parser, "--from", dest="size_in", default="M", help="size worn (default M)")
+    _size(parser, "--to", nargs="+", required=True, help="sizes to predict")
+
+
 def add_commands(commands: Any) -> None:
     """Register the application commands on `commands` (a subparsers action)."""
     parse = commands.add_parser(
@@ -186,8 +191,7 @@ def add_commands(commands: Any) -> None:
     )
     resize.add_argument("garment", type=Path, help="garment mesh on the class's template")
     resize.add_argument("--class", dest="garment_class", required=True, help="garment class")
-    _size(resize, "--from", dest="size_in", default="M", help="size worn (default M)")
-    _size(resize, "--to", nargs="+", required=True, help="sizes to predict")
+    _size_options(resize)
     _body_options(resize)
     resize.add_argument("-o", "--out", type=Path, required=True, help="output directory")
     resize.set_defaults(run=_resize)
@@ -201,8 +205,7 @@ def add_commands(commands: Any) -> None:
     )
     tandem.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
     tandem.add_argument("--classes", nargs="+", metavar="CLASS", help="the garments worn")
-    _size(tandem, "--from", dest="size_in", default="M", help="size worn (default M)")
-    _size(tandem, "--to", nargs="+", required=True, help="sizes to predict")
+    _size_options(tandem)
     tandem.add_argument("-o", "--out", type=Path, required=True, help="output directory")
     tandem.set_defaults(run=_resize_mesh)
 
@@ -253,4 +256,6 @@ def _body_options(parser: argparse.ArgumentParser) -> None:
     source.add_argument(
         "--betas", nargs="+", type=float, metavar="B", help="shape coefficients (default: mean)"
     )
-    source.add_argument("--params", type=Path, help="parse.json from `sizer parse` (betas, pose)")
+    source.add_argument(
+        "--params", type=Path, help="parse.json from `sizer parse` (betas, pose, trans)"
+    )
