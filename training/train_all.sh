@@ -27,12 +27,12 @@ queue_a() {
 }
 
 queue_b() {
-    for class in t-shirt polo shirt; do
+    for class in t-shirt polo shirt vest coat hoodie dress-shirt; do
         $py training/train_sizer.py --data "$data" --out "$runs/sizer-$class" \
             --garment-class $class --epochs 10 --lr 1e-3
     done
     # Lower garments come in more outfits per subject, so many more pairs.
-    for class in pants shorts; do
+    for class in pants shorts skirt; do
         $py training/train_sizer.py --data "$data" --out "$runs/sizer-$class" \
             --garment-class $class --epochs 5 --lr 1e-3 --max-samples 1000
     done
