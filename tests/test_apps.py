@@ -18,7 +18,7 @@ from sizer.apps import SizeFit, parse_mesh, resize_garment
 from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
 from sizer.cli import main
 from sizer.data import SIZES, SizerDataset
-from sizer.models import ParserNet, SizerNet
+from sizer.models import ParserNet, SizerNet, pretrained
 from sizer.models.pretrained import (
     export_weights,
     load_pretrained,
@@ -110,8 +110,12 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
         assert np.isfinite(float(fits["mean_gap_mm"][SIZES.index(size)]))
 
 
-def test_load_pretrained_finds_and_checks(weights: Path, model: body.BodyModel) -> None:
-    assert {"shorts", "t-shirt"} <= set(pretrained_classes("sizer"))  # smoke and shipped
+def test_load_pretrained_finds_and_checks(
+    weights: Path, model: body.BodyModel, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Only the smoke weights: what ships changes as classes are trained.
+    monkeypatch.setattr(pretrained, "WEIGHTS", tmp_path)
+    assert pretrained_classes("sizer") == ["shorts", "t-shirt"]
     assert "body" in pretrained_classes("parser")
     net = load_pretrained("sizer", "t-shirt")
     assert isinstance(net, SizerNet)
