@@ -65,6 +65,8 @@ def main() -> None:
     rows = []
     local = ParserNet(model, shirt)
     dense = ParserNet(model, shirt, arch="dense", hidden=256)
+    for parser_net in (local, dense):
+        parser_net.mix.fill_(1.0)  # past the schedule's ramp, as for most of training
     sizer_net = SizerNet(model, shirt)
     pose_net, shape_net = PoseRegressor(model), ShapeRegressor(model)
     cases: list[tuple[str, nn.Module, Callable[[], torch.Tensor]]] = [

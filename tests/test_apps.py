@@ -74,15 +74,20 @@ def test_exported_weights_rebuild_the_trained_network(
     assert {row["split"] for row in content.metrics} == {"train", "test"}
     # Only learned parameters travel; buffers are rebuilt from the template.
     assert "neighbours" not in content.parameters
-    assert "gate" in content.parameters
+    assert "mix" in content.parameters
     assert shipped.stat().st_size < checkpoint.stat().st_size
     trained = load_model(checkpoint, model)
     rebuilt = content.build(model)
+    # The file holds each learned tensor rounded to float16, nothing else.
+    learned = dict(trained.state_dict())
+    for name, value in rebuilt.state_dict().items():
+        stored = learned[name].half().float() if name in content.parameters else learned[name]
+        torch.testing.assert_close(value, stored, rtol=0, atol=0)
     registration = SizerDataset(tiny_dataset, split="test")[0]["registration"][None]
     with torch.no_grad():
         expected = trained(registration).vertices
         found = rebuilt(registration).vertices
-    torch.testing.assert_close(found, expected, rtol=0, atol=0)
+    torch.testing.assert_close(found, expected, rtol=0, atol=1e-4)
 
 
 def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyModel) -> None:

@@ -120,6 +120,9 @@ def test_body_map_anchors_and_neighbourhoods(model: BodyModel, name: str) -> Non
     assert weights.min() >= 0
     np.testing.assert_allclose(weights.sum(1), 1.0, atol=1e-6)
     np.testing.assert_array_equal(template.anchors, weights.argmax(1))
+    np.testing.assert_array_equal(
+        template.covered_body_vertices, np.flatnonzero(weights.max(0) > 0)
+    )
     regions = {REGIONS[i] for i in model.region_labels.numpy()[template.anchors]}
     allowed = set(ALLOWED_REGIONS[template.layer])
     if garments.spec(name).neckline > 0:

@@ -94,7 +94,8 @@ def test_parser_training_lowers_the_losses(
             "weights": 0.1 * losses.weight_regularizer(out.weights, net.neighbours, registration),
         }
 
-    # A high rate, so the gate from the cut-out opens within the first steps.
+    # Past the schedule's ramp: W is the softmax branch, a blurred cut-out.
+    net.mix.fill_(1.0)
     optimiser = torch.optim.Adam(net.parameters(), lr=1e-2)
     before = {name: value.item() for name, value in terms().items()}
     for _ in range(30):
@@ -105,7 +106,7 @@ def test_parser_training_lowers_the_losses(
     after = {name: value.item() for name, value in terms().items()}
     assert after["vertex"] < 0.8 * before["vertex"]
     assert after["laplacian"] < 0.8 * before["laplacian"]
-    assert sum(after.values()) < 0.8 * sum(before.values())
+    assert all(after[name] < before[name] for name in before), (before, after)
 
 
 def test_sizer_net_starts_at_identity_and_learns(

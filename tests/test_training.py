@@ -16,7 +16,7 @@ import pytest
 import torch
 
 from sizer.data import SampleEntry, write_manifest, write_sample
-from sizer.training import load_checkpoint, load_config, train
+from sizer.training import TrainConfig, load_checkpoint, load_config, train
 from sizer.training.cli import main, preset_path
 
 ROOT = Path(__file__).parents[1]
@@ -51,6 +51,9 @@ def test_training_lowers_the_loss(
         # ParserNet leaves its exact cut-out start gradually (its softmax
         # branch learns first); the others move at once.
         assert losses[-1] < 0.9 * losses[0], losses
+    else:
+        # The schedule (4 + 4 of the 16 steps) has blended W into S.
+        assert float(result.model.get_buffer("mix")) == 1.0
     with open(tmp_path / "metrics.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert {"epoch", "split", "loss", "v_err_mm"} <= set(rows[0])
@@ -62,21 +65,80 @@ def test_training_lowers_the_loss(
     assert checkpoint["config"]["task"] == task
 
 
-def test_resume_equals_an_uninterrupted_run(tiny_dataset: Path, tmp_path: Path) -> None:
-    def config(out: Path, epochs: int) -> object:
+def test_parser_schedule_goes_from_the_cut_out_to_the_softmax() -> None:
+    from sizer import body
+    from sizer.training.tasks import ParserTask
+
+    config = load_config(
+        task="parser", data="d", out="o", garment_class="t-shirt", warmup_steps=3, ramp_steps=4
+    )
+    task = ParserTask(config, body.load("default"))
+    mixes = [task.mix_at(step) for step in range(9)]
+    assert mixes == [0.0, 0.0, 0.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
+
+
+def test_cosine_schedule_ends_near_zero(tiny_dataset: Path, tmp_path: Path) -> None:
+    config = load_config(
+        preset_path("sizer-smoke"),
+        data=str(tiny_dataset),
+        out=str(tmp_path),
+        garment_class="t-shirt",
+        epochs=2,
+        batch_size=2,
+        lr_schedule="cosine",
+    )
+    train(config)
+    checkpoint = load_checkpoint(tmp_path / "checkpoint.pt")
+    from sizer.data import SizePairs
+
+    pairs = min(config.max_samples, len(SizePairs(tiny_dataset, "t-shirt", split="train")))
+    steps = -(-pairs // config.batch_size) * config.epochs
+    last = checkpoint["optimiser"]["param_groups"][0]["lr"]
+    expected = config.lr * 0.5 * (1 + np.cos(np.pi * (steps - 1) / steps))
+    assert last == pytest.approx(expected, rel=1e-9)
+    assert last < 0.2 * config.lr
+
+
+class _KilledError(Exception):
+    pass
+
+
+@pytest.mark.parametrize(
+    ("preset", "options"),
+    [("sizer-smoke", {}), ("parser-smoke", {"lr_schedule": "cosine", "batch_size": 2})],
+)
+def test_resume_equals_an_uninterrupted_run(
+    tiny_dataset: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    preset: str,
+    options: dict[str, object],
+) -> None:
+    from sizer.training import checkpoint, loop
+
+    def config(out: Path) -> TrainConfig:
         return load_config(
-            preset_path("sizer-smoke"),
+            preset_path(preset),
             data=str(tiny_dataset),
             out=str(out),
             garment_class="t-shirt",
-            epochs=epochs,
+            epochs=3,
+            **options,
         )
 
-    whole = train(config(tmp_path / "whole", 3))  # type: ignore[arg-type]
-    # "Killed" after epoch 0: its last checkpoint is all that is left.
-    train(config(tmp_path / "parts", 1))  # type: ignore[arg-type]
+    whole = train(config(tmp_path / "whole"))
+    # Killed right after epoch 0's checkpoint: it is all that is left.
+
+    def save_then_die(path: Path, content: dict[str, object]) -> None:
+        checkpoint.save_checkpoint(path, content)
+        raise _KilledError
+
+    monkeypatch.setattr(loop, "save_checkpoint", save_then_die)
+    with pytest.raises(_KilledError):
+        train(config(tmp_path / "parts"))
+    monkeypatch.undo()
     (tmp_path / "parts" / "metrics.csv").write_text("epoch,split\n0,train\n")  # a torn log
-    resumed = train(config(tmp_path / "parts", 3), resume=True)  # type: ignore[arg-type]
+    resumed = train(config(tmp_path / "parts"), resume=True)
     for name, value in whole.model.state_dict().items():
         assert torch.equal(value, resumed.model.state_dict()[name]), name
     assert resumed.metrics == whole.metrics

@@ -74,7 +74,8 @@ def main() -> int:
                     f"{target.stat().st_size / 1e6:.2f} MB",
                     str(train_items),
                     str(content["epoch"] + 1),
-                    f"{config['lr']:g}",
+                    f"{config['lr']:g}"
+                    + (" cosine" if config.get("lr_schedule") == "cosine" else ""),
                     str(config["batch_size"]),
                     f"{last['v_err_mm']:.2f}",
                     f"{content.get('seconds', 0.0) / 60:.1f}",

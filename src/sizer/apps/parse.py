@@ -99,7 +99,7 @@ def parse_mesh(
     covered = np.zeros(model.num_vertices, dtype=bool)
     for name in garment_classes:
         tpl = template(name, model)
-        covered[np.unique(tpl.body_indices[tpl.body_barycentric > 0])] = True
+        covered[tpl.covered_body_vertices] = True
     skin = torch.from_numpy(np.flatnonzero(~covered))
     with torch.no_grad():
         pose = pose_net(mesh)

@@ -93,6 +93,12 @@ class GarmentTemplate:
             )
 
     @property
+    def covered_body_vertices(self) -> NDArray[np.int64]:
+        """The sorted body vertices the garment covers: those its cut-out
+        (`body_weights`) uses."""
+        return np.unique(self.body_indices[self.body_barycentric > 0]).astype(np.int64)
+
+    @property
     def body_weights(self) -> torch.Tensor:
         """The sparse (m, V) map from body vertices to garment vertices,
         rows non-negative and summing to one (the paper's `I^g`, generalised)."""

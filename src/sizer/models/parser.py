@@ -4,33 +4,37 @@ vertex's geodesic neighbourhood, `G_i = Σ_{j ∈ 𝒩_i} W_ij M_j`.
 
 Two architectures predict the logits of `W`:
 
-- `"local"` (default): one network shared by every output vertex, reading
-  that vertex's neighbourhood (positions relative to its cut-out point and
-  normals of the K neighbours, in the fixed geodesic order), its rest
-  position on the template, and a global code of the whole mesh (a
-  PointNet over 1,024 evenly spread vertices), plus a learned logit per
-  vertex and neighbour (an input-independent part of `W`). About 0.1 M
-  shared parameters and `m K` per-vertex ones (0.33 M in all for the
-  t-shirt).
+- `"local"` (default): a global code of the mesh from the flattened
+  features (position relative to the mesh centre, normal) of 256 evenly
+  spread vertices through a small MLP; registrations are in
+  correspondence, so the code knows which vertex is where (a PointNet's
+  pooled code, which does not, left the t-shirt at 8.4 mm against 4.0).
+  Each output vertex's logits over its K neighbours are the sum of a
+  learned per-vertex bias, a per-vertex linear readout of the code at
+  rank `readout_rank` (the dense network's last layer is such a readout
+  at the rank of its hidden width), and one network shared by every
+  vertex reading its neighbourhood (positions relative to its cut-out
+  point and normals of the K neighbours, in the fixed geodesic order), its
+  rest position on the template and the code. `m K (1 + rank)` per-vertex
+  parameters and about 0.3 M shared ones (1.0 M in all for the t-shirt,
+  1.2 % of the dense network).
 - `"dense"` (paper-faithful): the flattened input mesh features (vertices
   and normals) through fully connected layers to K logits per output
   vertex. Its last layer alone has `hidden · m · K` weights.
 
 Both start at the template's cut-out `W = I^g` (the `body_weights` rows;
-Fig. 3 of the paper): `W = (1 - a) I^g + a S` with `S` the softmax of the
-predicted logits plus `log(I^g + 0.01)` (a blurred cut-out) and a learned
-gate `a = sigmoid(100 g)` that starts at 8e-7, so an untrained network
-reproduces `I^g M` to ~1e-8 m. (A softmax alone can only approach the
-cut-out by pushing the other neighbours' weights to nearly zero, where
-their gradients vanish.) While the gate is closed, the gradient reaching
-`S` through `W` is scaled by it and only linearised at the cut-out, so
-training also supervises the softmax branch alone (`soft_vertices = S M`,
-the "soft" loss term; the paper's pretraining of `W` towards `I^g` plays
-the same part); once `S` beats the cut-out the gate opens, within about
-`14 / (100 lr)` Adam steps (a larger scale opens it sooner, but Adam's
-steps of about `scale · lr` in the gate's logit then make it flicker
-between open and closed: at 1000 and lr 1e-3 the validation error jumped
-by 1.3 mm between epochs). `W` stays convex: a mix of two convex rows.
+Fig. 3 of the paper): `W = (1 - mix) I^g + mix S` with `S` the softmax of
+the predicted logits plus `log(I^g + 0.01)` (a blurred cut-out) and `mix`
+a buffer that starts at 0, so an untrained network reproduces `I^g M`
+exactly. (A softmax alone can only approach the cut-out by pushing the
+other neighbours' weights to nearly zero, where their gradients vanish.)
+Training sets `mix` by a fixed schedule (`sizer.training`): the softmax
+branch is first supervised alone (`soft_vertices = S M`; the paper's
+pretraining of `W` towards `I^g` plays the same part), then blended in
+until `W = S`. (An earlier learned gate `sigmoid(g)` stayed shut for a
+whole run of the polo: its gradient at the cut-out is first-order in the
+loss terms, and the Laplacian's can outweigh the vertex term's.) `W`
+stays convex: a mix of two convex rows.
 The body network's neighbourhoods get one more slot, the smooth body
 vertex from the pose/shape regressors, which holds the whole cut-out
 weight: covered regions keep the smooth body, and training moves visible
@@ -40,7 +44,7 @@ skin onto `M`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import torch
@@ -55,9 +59,7 @@ from sizer.models.features import farthest_points, vertex_normals, zero_linear
 __all__ = ["ParserNet", "ParserOutput"]
 
 SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
-GATE_SCALE = 100.0  # scales the gate's parameter so Adam opens it in ~14 / (100 lr) steps
-GATE_START = -14.0  # sigmoid(-14) = 8e-7
-GLOBAL_POINTS = 1024
+GLOBAL_POINTS = 256
 # Scales the per-vertex logits' parameters: Adam moves a parameter by about
 # lr a step, and at lr 1e-3 unscaled logits moved 0.25 in an epoch of the
 # t-shirt, far slower than the dense network's last layer (whose logits
@@ -72,27 +74,12 @@ class ParserOutput:
     weights: (B, m, K) the rows of `W` over each neighbourhood (the body
         network's last slot is the smooth body vertex).
     soft_vertices: (B, m, 3) `S M`, the softmax branch alone; training
-        supervises it too, so it learns while the gate is still closed.
+        supervises it too, so it learns before it is blended into `W`.
     """
 
     vertices: torch.Tensor
     weights: torch.Tensor
     soft_vertices: torch.Tensor
-
-
-class _PointNet(nn.Module):
-    """A global code (B, C) from per-point features (B, N, F)."""
-
-    def __init__(self, features: int, code: int) -> None:
-        super().__init__()
-        self.points = nn.Sequential(
-            nn.Linear(features, 64), nn.ReLU(), nn.Linear(64, 128), nn.ReLU()
-        )
-        self.out = nn.Linear(128, code)
-
-    def forward(self, points: torch.Tensor) -> torch.Tensor:
-        code: torch.Tensor = self.out(self.points(points).amax(dim=1))
-        return code
 
 
 class ParserNet(nn.Module):
@@ -106,6 +93,9 @@ class ParserNet(nn.Module):
         k: neighbourhood size |𝒩_i| (paper: 50).
         hidden: width of the hidden layers.
         code: width of the local network's global code.
+        readout_rank: rank of the local network's per-vertex readout of the
+            code (0: none).
+        global_points: how many evenly spread vertices the global code reads.
     """
 
     def __init__(
@@ -116,6 +106,8 @@ class ParserNet(nn.Module):
         k: int = NEIGHBOURHOOD,
         hidden: int = 128,
         code: int = 64,
+        readout_rank: int = 2,
+        global_points: int = GLOBAL_POINTS,
     ) -> None:
         super().__init__()
         if arch not in ("local", "dense"):
@@ -164,19 +156,26 @@ class ParserNet(nn.Module):
         self.register_buffer(
             "log_prior", torch.tensor(np.log(prior + SOFT_FLOOR), dtype=torch.float32)
         )
-        self.gate = nn.Parameter(torch.tensor(GATE_START / GATE_SCALE))
+        self.register_buffer("mix", torch.zeros(()))
         self.register_buffer("rest_positions", torch.tensor(rest_positions, dtype=torch.float32))
         self.register_buffer(
-            "global_ids", torch.from_numpy(farthest_points(rest, min(GLOBAL_POINTS, len(rest))))
+            "global_ids", torch.from_numpy(farthest_points(rest, min(global_points, len(rest))))
         )
         slots = neighbours.shape[1]
         if arch == "local":
-            self.global_code = _PointNet(6, code)
-            # What one network shared by every vertex cannot say from smooth
-            # inputs: each vertex's own preference among its neighbours,
-            # learned from data (the dense network's last-layer bias plays
-            # this part there). Zero, so the start is unchanged.
+            self.global_code = nn.Sequential(
+                nn.Linear(6 * len(self.global_ids), 128), nn.ReLU(), nn.Linear(128, code)
+            )
+            # What one network shared by every vertex cannot say: each
+            # vertex's own preference among its neighbours (the dense
+            # network's last-layer bias), and its own reading of the code
+            # (that layer's weights, at low rank). Zero, so the start is
+            # unchanged.
             self.vertex_logits = nn.Parameter(torch.zeros(count, slots))
+            self.readout_rank = readout_rank
+            if readout_rank:
+                self.vertex_readout = nn.Parameter(torch.zeros(count, slots, readout_rank))
+                self.readout_code = nn.Linear(code, readout_rank)
             self.net = nn.Sequential(
                 nn.Linear(6 * slots + 3 + code, hidden),
                 nn.ReLU(),
@@ -193,12 +192,15 @@ class ParserNet(nn.Module):
                 zero_linear(hidden, count * slots),
             )
 
+    # Set by training, so shipped with the weights (sizer.models.pretrained).
+    learned_buffers: ClassVar[tuple[str, ...]] = ("mix",)
     faces: torch.Tensor
     neighbours: torch.Tensor
     prior: torch.Tensor
     log_prior: torch.Tensor
     rest_positions: torch.Tensor
     global_ids: torch.Tensor
+    mix: torch.Tensor
 
     def forward(
         self,
@@ -241,7 +243,7 @@ class ParserNet(nn.Module):
             ).flatten(2)  # (B, m, 6K)
             picked = torch.cat(
                 [registration[:, self.global_ids] - centre, normals[:, self.global_ids]], dim=-1
-            )  # (B, N, 6)
+            ).flatten(1)  # (B, 6N)
             code = self.global_code(picked)  # (B, C)
             features = torch.cat(
                 [
@@ -251,13 +253,17 @@ class ParserNet(nn.Module):
                 ],
                 dim=-1,
             )
-            logits = self.net(features) + VERTEX_LOGIT_SCALE * self.vertex_logits  # (B, m, K)
+            own = self.vertex_logits.expand(batch, -1, -1)  # (B, m, K)
+            if self.readout_rank:
+                own = own + torch.einsum(
+                    "mkr,br->bmk", self.vertex_readout, self.readout_code(code)
+                )
+            logits = self.net(features) + VERTEX_LOGIT_SCALE * own  # (B, m, K)
         else:
             flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
             logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
-        mix = torch.sigmoid(GATE_SCALE * self.gate)
         soft = torch.softmax(logits + self.log_prior, dim=-1)
-        weights = (1.0 - mix) * self.prior + mix * soft
+        weights = (1.0 - self.mix) * self.prior + self.mix * soft
         sources = sources.to(weights.dtype)
         vertices = torch_gather_sum(weights, self.neighbours, sources)
         soft_vertices = torch_gather_sum(soft, self.neighbours, sources)

@@ -3,8 +3,10 @@
 Each file in `sizer/models/weights/` is one trained network, written by
 `export_weights` from a training run's checkpoint: its resolved config, the
 identity it was trained for (task, class, body model, architecture), its
-learned parameters only (the neighbourhoods, cut-out weights and template
-frames are rebuilt from the template, which keeps the files small), the
+learned parameters only, stored in float16 (the neighbourhoods, cut-out
+weights and template frames are rebuilt from the template, which keeps the
+files small; float16 moves the t-shirt parser's output by 0.002 mm on
+average, 0.05 mm at most, over its validation split), the
 run's last validation metrics and its training time. SizerNet files also
 hold the training split's mean offsets `D` per size (in the template's rest
 frame), a typical garment of each size to start from when only a body is
@@ -35,11 +37,16 @@ __all__ = [
 ]
 
 KINDS = ("parser", "sizer", "pose", "shape")
-FORMAT = 1
+FORMAT = 2
 WEIGHTS = resources.files("sizer.models") / "weights"
+STORED = torch.float16  # what the files hold; networks run in float32
 # A directory of weights exported by `export_weights` (e.g. your own
 # training runs), searched before the shipped ones.
 WEIGHTS_ENV = "SIZER_WEIGHTS"
+
+
+def _widen(tensors: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {name: value.float() for name, value in tensors.items()}
 
 
 def _directories() -> list[Path]:
@@ -87,10 +94,10 @@ class Pretrained:
         self.source = source
         self.identity: dict[str, Any] = content["identity"]
         self.config: dict[str, Any] = content["config"]
-        self.parameters: dict[str, torch.Tensor] = content["parameters"]
+        self.parameters: dict[str, torch.Tensor] = _widen(content["parameters"])
         self.metrics: list[dict[str, Any]] = content["metrics"]
         self.seconds: float = content["seconds"]
-        self.extras: dict[str, torch.Tensor] = content["extras"]
+        self.extras: dict[str, torch.Tensor] = _widen(content["extras"])
 
     def build(self, body: BodyModel) -> nn.Module:
         """The network on `body` (which must be the body model it was
@@ -107,8 +114,8 @@ class Pretrained:
             )
         network = make_task(TrainConfig(**self.config), body).build_model()
         result = network.load_state_dict(self.parameters, strict=False)
-        buffers = {name for name, _ in network.named_buffers()}
-        missing = [name for name in result.missing_keys if name not in buffers]
+        rebuilt = {name for name, _ in network.named_buffers()} - _learned_names(network)
+        missing = [name for name in result.missing_keys if name not in rebuilt]
         if missing or result.unexpected_keys:
             raise ValueError(
                 f"{self.source}: parameters do not fit the {self.config['task']} network "
@@ -158,13 +165,23 @@ def load_pretrained(
     return network
 
 
+def _learned_names(network: nn.Module) -> set[str]:
+    """The state a training run changes: every parameter, and the buffers
+    a module lists in `learned_buffers` (ParserNet's `mix`)."""
+    names = {name for name, _ in network.named_parameters()}
+    for prefix, module in network.named_modules():
+        for buffer in getattr(module, "learned_buffers", ()):
+            names.add(f"{prefix}.{buffer}" if prefix else buffer)
+    return names
+
+
 def export_weights(
     checkpoint: str | os.PathLike[str],
     out: str | os.PathLike[str],
     extras: dict[str, torch.Tensor] | None = None,
 ) -> Path:
     """Write the shipped form of a training run's checkpoint to `out`:
-    parameters only (float32), no optimiser or random state, and the data
+    parameters only (float16), no optimiser or random state, and the data
     and output paths of the machine it was trained on blanked."""
     from sizer.training.checkpoint import load_checkpoint
 
@@ -172,18 +189,16 @@ def export_weights(
     network_state: dict[str, torch.Tensor] = content["model"]
     config = dict(content["config"], data="", out="")
     identity = content["identity"]
-    # Learned tensors are the floating-point ones that change in training;
-    # the rest (neighbourhoods, cut-out priors, frames) are rebuilt. The
-    # gate and every weight are parameters, so keep what a fresh network
-    # lists as parameters.
+    # Only what training changes travels; the rest (neighbourhoods, cut-out
+    # priors, frames) is rebuilt from the template.
     from sizer import body as body_models
     from sizer.training.config import TrainConfig
     from sizer.training.tasks import make_task
 
     fresh = make_task(TrainConfig(**config), body_models.load("default")).build_model()
-    names = {name for name, _ in fresh.named_parameters()}
+    names = _learned_names(fresh)
     parameters = {
-        name: value.detach().float().clone()
+        name: value.detach().to(STORED).clone()
         for name, value in network_state.items()
         if name in names
     }
@@ -196,7 +211,7 @@ def export_weights(
         "parameters": parameters,
         "metrics": [row for row in history if row["epoch"] == last_epoch],
         "seconds": float(content.get("seconds", 0.0)),
-        "extras": extras or {},
+        "extras": {name: value.to(STORED) for name, value in (extras or {}).items()},
     }
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,8 @@
 
     python training/train_parser.py --data DIR --out DIR --epochs N
         [--garment-class CLASS] [--preset NAME | --config FILE] [--resume]
-        [--batch-size B] [--lr LR] [--seed S] [--device auto|cpu|cuda]
+        [--batch-size B] [--lr LR] [--lr-schedule constant|cosine] [--seed S]
+        [--device auto|cpu|cuda] [--max-samples N]
 
 Presets are TOML files shipped in `sizer/training/presets/`: NAME is
 `<task>` (the default), `<task>-smoke` or, for ParserNet, `parser-dense`
@@ -56,6 +57,7 @@ def _parser(task: str) -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true", help="continue OUT/checkpoint.pt")
     parser.add_argument("--batch-size", type=int)
     parser.add_argument("--lr", type=float)
+    parser.add_argument("--lr-schedule", choices=("constant", "cosine"))
     parser.add_argument("--seed", type=int)
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
     parser.add_argument("--max-samples", type=int, help="use the first N training samples")
@@ -80,6 +82,7 @@ def main(task: str, argv: Sequence[str] | None = None) -> int:
             seed=args.seed,
             device=args.device,
             max_samples=args.max_samples,
+            lr_schedule=args.lr_schedule,
         )
         result = train(config, resume=args.resume)
     except ValueError as error:

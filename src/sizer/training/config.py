@@ -18,6 +18,7 @@ else:  # pragma: no cover - Python 3.10
 __all__ = ["TASKS", "TrainConfig", "load_config"]
 
 TASKS = ("poseshape", "parser", "sizer")
+LR_SCHEDULES = ("constant", "cosine")
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,8 @@ class TrainConfig:
     garment_class: the garment (parser, sizer), "body" for f^B.
     data, out: dataset and output directories.
     epochs, batch_size, lr: Adam on the training split (paper: 8, 1e-4).
+    lr_schedule: "constant" (the paper's) or "cosine" (from `lr` down to 0
+        over the run's steps).
     seed: model initialisation and the order of batches.
     device: "auto" (CUDA when available), "cpu" or "cuda".
     loader_workers: DataLoader worker processes.
@@ -35,6 +38,9 @@ class TrainConfig:
     weights: loss weights by term (eqs. 4-5, 8-9; the paper gives none).
     max_samples: use only the first N training samples (0: all), for
         smoke runs.
+    warmup_steps, ramp_steps: ParserNet's schedule from its cut-out: Adam
+        steps supervising the softmax branch alone, then steps blending it
+        linearly into `W` (`sizer.models.parser`).
     """
 
     task: str
@@ -44,12 +50,15 @@ class TrainConfig:
     epochs: int = 10
     batch_size: int = 8
     lr: float = 1e-4
+    lr_schedule: str = "constant"
     seed: int = 0
     device: str = "auto"
     loader_workers: int = 0
     model: dict[str, Any] = field(default_factory=dict)
     weights: dict[str, float] = field(default_factory=dict)
     max_samples: int = 0
+    warmup_steps: int = 25
+    ramp_steps: int = 25
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -59,8 +68,15 @@ class TrainConfig:
         for name in ("epochs", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected at least 1, got {getattr(self, name)}")
+        for name in ("max_samples", "warmup_steps", "ramp_steps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: expected 0 or more, got {getattr(self, name)}")
         if self.lr <= 0:
             raise ValueError(f"lr: expected a positive rate, got {self.lr}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(
+                f"lr_schedule: expected one of {LR_SCHEDULES}, got {self.lr_schedule!r}"
+            )
         if self.device not in ("auto", "cpu", "cuda"):
             raise ValueError(f"device: expected auto, cpu or cuda, got {self.device!r}")
 

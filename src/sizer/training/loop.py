@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import math
 import os
 import time
 from collections import defaultdict
@@ -32,9 +33,10 @@ logger = logging.getLogger(__name__)
 
 CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
-# ParserNet starts at its cut-out through a nearly closed gate (see
-# sizer.models.parser), so its first gradients are ~1e-6 of the usual;
-# Adam normalises them away unless its epsilon is below them.
+# Adam's epsilon, far below the smallest gradients we train on (the loss
+# terms are in metres, about 1e-3, and a rarely hit garment vertex's own
+# parameters get little of them), so every parameter's step stays about
+# lr; the shipped weights were trained with it.
 ADAM_EPS = 1e-15
 
 
@@ -133,8 +135,12 @@ def _run_epoch(
     env: _Distributed,
     optimiser: torch.optim.Optimizer | None,
     description: str,
+    first_step: int = 0,
+    total_steps: int = 1,
 ) -> dict[str, float]:
-    """Sums over the batches of this rank: loss, terms, errors, counts."""
+    """Sums over the batches of this rank: loss, terms, errors, counts.
+    Training batches are steps `first_step`, `first_step + 1`, ... of
+    `total_steps`."""
     from tqdm import tqdm
 
     per_rank = max(1, config.batch_size // env.world)
@@ -144,8 +150,12 @@ def _run_epoch(
     sums: dict[str, float] = defaultdict(float)
     model.train(optimiser is not None)
     bar = tqdm(loader, desc=description, unit="batch", disable=env.rank != 0, leave=False)
-    for batch in bar:
+    for index, batch in enumerate(bar):
         batch = _to(batch, env.device)
+        if optimiser is not None:
+            task.before_step(model, first_step + index)
+            for group in optimiser.param_groups:
+                group["lr"] = _learning_rate(config, first_step + index, total_steps)
         with torch.set_grad_enabled(optimiser is not None):
             result = task.step(model, batch)
         if optimiser is not None:
@@ -161,6 +171,12 @@ def _run_epoch(
             sums[f"term/{name}"] += value
         bar.set_postfix(loss=f"{loss:.4g}")
     return _reduce(dict(sums), env)
+
+
+def _learning_rate(config: TrainConfig, step: int, total_steps: int) -> float:
+    if config.lr_schedule == "cosine":
+        return config.lr * 0.5 * (1.0 + math.cos(math.pi * step / max(total_steps, 1)))
+    return config.lr
 
 
 def _metrics(epoch: int, split: str, sums: dict[str, float]) -> EpochMetrics:
@@ -237,8 +253,18 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
     for epoch in range(start, config.epochs):
         started = time.perf_counter()
         order = _epoch_order(len(train_set), config.seed, epoch, env)
+        steps = math.ceil(len(order) / max(1, config.batch_size // env.world))
         sums = _run_epoch(
-            task, model, train_set, order, config, env, optimiser, f"epoch {epoch} train"
+            task,
+            model,
+            train_set,
+            order,
+            config,
+            env,
+            optimiser,
+            f"epoch {epoch} train",
+            first_step=epoch * steps,
+            total_steps=config.epochs * steps,
         )
         rows = [_metrics(epoch, "train", sums)]
         with torch.no_grad():

@@ -32,7 +32,8 @@ __all__ = [
 
 # Loss weights the paper does not give; chosen so each term starts within
 # an order of magnitude of the vertex term on the tiny preset.
-# "soft" supervises ParserNet's softmax branch alone (see sizer.models.parser).
+# "soft" supervises ParserNet's softmax branch alone (see sizer.models.parser);
+# it fades out as the branch is blended into W, leaving eq. 8.
 PARSER_WEIGHTS = {
     "vertex": 1.0,
     "normal": 0.01,
@@ -112,6 +113,10 @@ class Task:
 
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         raise NotImplementedError
+
+    def before_step(self, model: nn.Module, step: int) -> None:
+        """Called before training step `step` (counted from 0 over the
+        whole run, the same after a resume)."""
 
     def _limit(self, split: str) -> int:
         """`max_samples` caps the training split only; validation is whole."""
@@ -200,12 +205,24 @@ class ParserTask(Task):
             return FCParser(self.body, self.template, **options)
         return ParserNet(self.body, self.template, **self.config.model)
 
+    def before_step(self, model: nn.Module, step: int) -> None:
+        if not self.is_fc:
+            _module(model).mix.fill_(self.mix_at(step))
+
+    def mix_at(self, step: int) -> float:
+        """ParserNet's `mix` at training step `step`: 0 for the warm-up,
+        then a linear ramp to 1."""
+        ramped = step - self.config.warmup_steps
+        if ramped < 0:
+            return 0.0
+        return min(1.0, (ramped + 1) / max(self.config.ramp_steps, 1))
+
     def _covered(self, classes: tuple[str, ...]) -> torch.Tensor:
         if classes not in self._skin:
             covered = np.zeros(self.body.num_vertices, dtype=bool)
             for name in classes:
                 tpl = template(name, self.body)
-                covered[np.unique(tpl.body_indices[tpl.body_barycentric > 0])] = True
+                covered[tpl.covered_body_vertices] = True
             rest = self.body.template.detach().cpu().numpy()
             faces = self.body.faces.cpu().numpy()
             weights = losses.skin_weights(rest, faces, covered)
@@ -234,17 +251,18 @@ class ParserTask(Task):
             with torch.no_grad():
                 smooth = self.body(batch["betas"], batch["pose"]).vertices
             out = model(registration, smooth_body=smooth)
+            fade = 1.0 - float(_module(model).mix)
             skin = batch["skin_weights"]
             vertex = losses.body_geodesic_l1(out.vertices, registration, skin)
             soft = losses.body_geodesic_l1(out.soft_vertices, registration, skin)
             regular = losses.weight_regularizer(
                 out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
             )
-            loss = w["vertex"] * vertex + w["w"] * regular + w["soft"] * soft
+            loss = w["vertex"] * vertex + w["w"] * regular + fade * w["soft"] * soft
             terms = {
                 "vertex": w["vertex"] * vertex.item(),
                 "w": w["w"] * regular.item(),
-                "soft": w["soft"] * soft.item(),
+                "soft": fade * w["soft"] * soft.item(),
             }
             error = _per_sample_error(out.vertices, batch["body"])
             return StepResult(loss, terms, error, len(registration))
@@ -263,12 +281,14 @@ class ParserTask(Task):
                 predicted, target, batch["body"], self.body.faces
             ),
         }
+        scale = dict(w)
         if not self.is_fc:
-            neighbours = _module(model).neighbours
-            values["w"] = losses.weight_regularizer(out.weights, neighbours, registration)
+            network = _module(model)
+            values["w"] = losses.weight_regularizer(out.weights, network.neighbours, registration)
             values["soft"] = losses.vertex_l1(out.soft_vertices, target)
-        loss = sum((w[name] * value for name, value in values.items()), torch.zeros(()))
-        terms = {name: (w[name] * value).item() for name, value in values.items()}
+            scale["soft"] = (1.0 - float(network.mix)) * w["soft"]
+        loss = sum((scale[name] * value for name, value in values.items()), torch.zeros(()))
+        terms = {name: (scale[name] * value).item() for name, value in values.items()}
         return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
 
 

@@ -229,7 +229,7 @@ def _outermost(
     lower); the rest keep the skin."""
     registration = body_vertices.copy()
     for tpl, draped in sorted(garments, key=lambda item: item[0].layer == "upper"):
-        covered = np.unique(tpl.body_indices[tpl.body_barycentric > 0])
+        covered = tpl.covered_body_vertices
         hits = MeshBVH(draped, tpl.faces).closest_points(body_vertices[covered])
         registration[covered] = hits.points
     return registration
