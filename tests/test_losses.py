@@ -186,6 +186,15 @@ def test_skin_weights_and_body_loss(sphere: tuple[np.ndarray, np.ndarray]) -> No
     assert torch.autograd.gradcheck(
         lambda x: losses.body_geodesic_l1(x, registration, w), (predicted,)
     )
+    # Its complement holds the covered body to the smooth body instead.
+    smooth = noisy(vertices, 0.01, 9)
+    to_smooth = (predicted.detach() - smooth).abs().sum(-1).numpy()
+    under = 1 - weights
+    reference = np.mean([(under * to_smooth[b]).sum() / under.sum() for b in range(2)])
+    assert float(losses.under_cloth_l1(predicted.detach(), smooth, w)) == pytest.approx(reference)
+    assert torch.autograd.gradcheck(lambda x: losses.under_cloth_l1(x, smooth, w), (predicted,))
+    bare = torch.ones(len(vertices), dtype=torch.float64)  # nothing covered
+    assert float(losses.under_cloth_l1(predicted.detach(), smooth, bare)) == 0.0
     with pytest.raises(ValueError, match="covered: expected"):
         losses.skin_weights(vertices, faces, covered[:-1])
 

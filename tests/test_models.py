@@ -73,6 +73,65 @@ def test_body_parser_starts_at_the_smooth_body(
         net(posed[2])
 
 
+def test_regressed_smooth_body_is_laid_on_the_skin(model: body.BodyModel) -> None:
+    from sizer.models import regressed_smooth_body
+
+    # Untrained regressors give the mean shape in the A-pose.
+    pose_net, shape_net = PoseRegressor(model), ShapeRegressor(model)
+    mean = model(shape_net.betas_mean[None], torch.zeros(1, model.num_joints, 3)).vertices
+    shift = torch.tensor([0.1, -0.2, 0.05])
+    registration = (mean + shift).repeat(2, 1, 1)
+    skin = torch.ones(2, model.num_vertices, dtype=torch.bool)
+    registration[1, 100:] += 0.5  # garbage where the second one is covered
+    skin[1, 100:] = False
+    with torch.no_grad():
+        fit = regressed_smooth_body(model, pose_net, shape_net, registration, skin)
+    torch.testing.assert_close(fit.trans, shift.expand(2, 3), atol=1e-5, rtol=0)
+    torch.testing.assert_close(fit.vertices[0], registration[0], atol=1e-5, rtol=0)
+    assert fit.pose.shape == (2, model.num_joints, 3)
+    with pytest.raises(ValueError, match="skin: expected"):
+        regressed_smooth_body(model, pose_net, shape_net, registration, skin[:, :-1])
+
+
+@pytest.mark.parametrize("hold_covered", [True, False])
+def test_body_parser_keeps_the_smooth_body_under_the_cloth(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...], hold_covered: bool
+) -> None:
+    import numpy as np
+
+    torch.manual_seed(0)
+    net = ParserNet(model, None, hidden=32, readout_rank=0)
+    net.mix.fill_(1.0)
+    smooth = posed[2]
+    covered = np.zeros(model.num_vertices, dtype=bool)
+    covered[garments.template("t-shirt", model).covered_body_vertices] = True
+    skin = torch.tensor(
+        losses.skin_weights(model.template.numpy(), model.faces.numpy(), covered),
+        dtype=torch.float32,
+    )
+    # The input: cloth 1 cm out along the normals where the t-shirt covers.
+    normals = vertex_normals(smooth, model.faces)
+    registration = smooth + 0.01 * torch.from_numpy(covered)[None, :, None] * normals
+    optimiser = torch.optim.Adam(net.parameters(), lr=1e-2, eps=1e-15)
+    for _ in range(40):
+        optimiser.zero_grad()
+        predicted = net(registration, smooth_body=smooth).vertices
+        loss = losses.body_geodesic_l1(predicted, registration, skin)
+        if hold_covered:
+            loss = loss + losses.under_cloth_l1(predicted, smooth, skin)
+        torch.autograd.backward(loss)
+        optimiser.step()
+    with torch.no_grad():
+        predicted = net(registration, smooth_body=smooth).vertices
+    deep = torch.from_numpy(skin.numpy() < 0.05)  # well under the cloth
+    off_smooth = (predicted - smooth).norm(dim=-1)[:, deep].mean()
+    if hold_covered:
+        assert off_smooth < 0.002
+    else:
+        # Eq. 10 alone lets the covered body drift onto the cloth.
+        assert off_smooth > 0.004
+
+
 def test_parser_training_lowers_the_losses(
     model: body.BodyModel, posed: tuple[torch.Tensor, ...]
 ) -> None:

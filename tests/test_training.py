@@ -77,6 +77,44 @@ def test_parser_schedule_goes_from_the_cut_out_to_the_softmax() -> None:
     assert mixes == [0.0, 0.0, 0.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
 
 
+def test_body_network_trains_on_the_regressors_smooth_body(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    base = {"data": str(tiny_dataset), "epochs": 1}
+    train(load_config(preset_path("poseshape-smoke"), out=str(tmp_path / "poseshape"), **base))
+    regressors = str(tmp_path / "poseshape" / "checkpoint.pt")
+    config = load_config(
+        preset_path("parser-smoke"),
+        out=str(tmp_path / "body"),
+        garment_class="body",
+        regressors=regressors,
+        **base,
+    )
+    rows = train(config).metrics
+    assert all(np.isfinite(row.loss) for row in rows)
+    assert {"vertex", "under"} <= set(rows[0].terms)
+    with pytest.raises(ValueError, match="only the body network"):
+        train(
+            load_config(
+                preset_path("parser-smoke"),
+                out=str(tmp_path / "shirt"),
+                garment_class="t-shirt",
+                regressors=regressors,
+                **base,
+            )
+        )
+    with pytest.raises(ValueError, match="not a poseshape run"):
+        train(
+            load_config(
+                preset_path("parser-smoke"),
+                out=str(tmp_path / "again"),
+                garment_class="body",
+                regressors=str(tmp_path / "body" / "checkpoint.pt"),
+                **base,
+            )
+        )
+
+
 def test_cosine_schedule_ends_near_zero(tiny_dataset: Path, tmp_path: Path) -> None:
     config = load_config(
         preset_path("sizer-smoke"),

@@ -26,7 +26,8 @@ parser() {  # CLASS [OPTIONS...]: the local ParserNet preset (12 epochs, 1e-3, c
 parsers_a() {
     for class in t-shirt coat hoodie vest; do parser $class; done
     parser pants --epochs 5
-    parser body --preset parser-body
+    # After the regressors: the body network learns on their smooth body.
+    parser body --preset parser-body --regressors "$runs/poseshape/checkpoint.pt"
 }
 
 parsers_b() {

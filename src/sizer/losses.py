@@ -33,6 +33,7 @@ __all__ = [
     "shape_loss",
     "shape_sigmas",
     "skin_weights",
+    "under_cloth_l1",
     "vertex_l1",
     "weight_regularizer",
 ]
@@ -130,6 +131,26 @@ def body_geodesic_l1(
         )
     per_vertex = (predicted - registration).abs().sum(dim=-1)  # (B, V)
     return ((w * per_vertex).sum(dim=1) / w.sum(dim=1).clamp_min(1e-12)).mean()
+
+
+def under_cloth_l1(
+    predicted: torch.Tensor, smooth_body: torch.Tensor, weights: torch.Tensor
+) -> torch.Tensor:
+    """Eq. 10's complement (ours): the body's per-vertex L1 distance to the
+    smooth body `M(β̂, θ̂, 0)` weighted by `1 - w_geo`, normalised like
+    `body_geodesic_l1`. Eq. 10 alone still ties the body under the cloth to
+    the cloth, if weakly, and Adam's per-parameter step sizes make a weak
+    tie as strong as any: trained on it alone, the body network put the
+    cloth surface in place of the body everywhere (8.4 mm from the body
+    under a hoodie, where the smooth body was 0.1 mm off).
+
+    Args:
+        predicted: (B, V, 3) the body ParserNet predicts.
+        smooth_body: (B, V, 3) the smooth body it falls back to.
+        weights: (V,) or (B, V) from `skin_weights` (a body with nothing
+            covered adds 0).
+    """
+    return body_geodesic_l1(predicted, smooth_body, 1.0 - weights)
 
 
 def face_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from sizer.body import BodyModel
 from sizer.garments import template
-from sizer.models import ParserNet, PoseRegressor, ShapeRegressor
+from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
 
 __all__ = ["ParsedMesh", "check_registration", "default_body", "parse_mesh"]
 
@@ -98,16 +98,12 @@ def parse_mesh(
     mesh = torch.from_numpy(vertices)[None]  # (1, V, 3)
     covered = np.zeros(model.num_vertices, dtype=bool)
     for name in garment_classes:
-        tpl = template(name, model)
-        covered[tpl.covered_body_vertices] = True
-    skin = torch.from_numpy(np.flatnonzero(~covered))
+        covered[template(name, model).covered_body_vertices] = True
     with torch.no_grad():
-        pose = pose_net(mesh)
-        betas = shape_net(mesh)
-        smooth = model(betas.to(model.template.dtype), pose.to(model.template.dtype)).vertices
-        smooth = smooth.to(mesh.dtype)
-        trans = (mesh[0, skin] - smooth[0, skin]).mean(dim=0)  # (3,)
-        smooth = smooth + trans
+        fit = regressed_smooth_body(
+            model, pose_net, shape_net, mesh, torch.from_numpy(~covered)[None]
+        )
+        betas, pose, trans, smooth = fit.betas, fit.pose, fit.trans[0], fit.vertices
         under = nets["body"](mesh, smooth_body=smooth).vertices
         garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
     return ParsedMesh(

@@ -4,13 +4,15 @@ to the body's pose or shape."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from torch import nn
 
 from sizer.body import BodyModel
 from sizer.models.features import farthest_points, zero_linear
 
-__all__ = ["PoseRegressor", "ShapeRegressor"]
+__all__ = ["PoseRegressor", "ShapeRegressor", "SmoothBody", "regressed_smooth_body"]
 
 INPUT_VERTICES = 1024  # evenly spread body vertices the regressors read
 HIDDEN = 256
@@ -80,3 +82,41 @@ class ShapeRegressor(_Regressor):
     def forward(self, registration: torch.Tensor) -> torch.Tensor:
         out: torch.Tensor = self.layers(self._features(registration)) + self.betas_mean
         return out  # (B, S)
+
+
+@dataclass
+class SmoothBody:
+    """Attributes:
+    betas: (B, S) and pose: (B, J, 3) the regressed parameters.
+    trans: (B, 3) the translation that lays the smooth body on the skin.
+    vertices: (B, V, 3) the smooth body `M(β̂, θ̂, 0)` moved by `trans`.
+    """
+
+    betas: torch.Tensor
+    pose: torch.Tensor
+    trans: torch.Tensor
+    vertices: torch.Tensor
+
+
+def regressed_smooth_body(
+    body: BodyModel,
+    pose_regressor: nn.Module,
+    shape_regressor: nn.Module,
+    registration: torch.Tensor,
+    skin: torch.Tensor,
+) -> SmoothBody:
+    """The smooth body the body ParserNet starts from (paper Sec. 4.3), for
+    `registration` (B, V, 3): the regressors' β̂, θ̂ through `body`, moved
+    by the mean offset of the visible `skin` vertices (B, V) bool (the
+    regressors see centred coordinates, so they cannot say where the body
+    is); no skin leaves it where the body model puts it. The regressors
+    are a `PoseRegressor` and a `ShapeRegressor` (or modules like them)."""
+    betas = shape_regressor(registration)
+    pose = pose_regressor(registration)
+    dtype = body.template.dtype
+    vertices = body(betas.to(dtype), pose.to(dtype)).vertices.to(registration.dtype)
+    if skin.shape != registration.shape[:2]:
+        raise ValueError(f"skin: expected {tuple(registration.shape[:2])}, got {tuple(skin.shape)}")
+    mask = skin.to(registration.dtype)[..., None]  # (B, V, 1)
+    trans = ((registration - vertices) * mask).sum(dim=1) / mask.sum(dim=1).clamp_min(1.0)
+    return SmoothBody(betas, pose, trans, vertices + trans[:, None])

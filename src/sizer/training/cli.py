@@ -61,6 +61,11 @@ def _parser(task: str) -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int)
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
     parser.add_argument("--max-samples", type=int, help="use the first N training samples")
+    if task == "parser":
+        parser.add_argument(
+            "--regressors",
+            help="body network: a poseshape checkpoint (or 'pretrained') for the smooth body",
+        )
     return parser
 
 
@@ -83,6 +88,7 @@ def main(task: str, argv: Sequence[str] | None = None) -> int:
             device=args.device,
             max_samples=args.max_samples,
             lr_schedule=args.lr_schedule,
+            regressors=getattr(args, "regressors", None),
         )
         result = train(config, resume=args.resume)
     except ValueError as error:

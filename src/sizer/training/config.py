@@ -38,6 +38,9 @@ class TrainConfig:
     weights: loss weights by term (eqs. 4-5, 8-9; the paper gives none).
     max_samples: use only the first N training samples (0: all), for
         smoke runs.
+    regressors: the body network's smooth body: "" for the reference β, θ;
+        a poseshape run's checkpoint, or "pretrained" for the shipped
+        regressors, for their prediction (what it gets in the pipeline).
     warmup_steps, ramp_steps: ParserNet's schedule from its cut-out: Adam
         steps supervising the softmax branch alone, then steps blending it
         linearly into `W` (`sizer.models.parser`).
@@ -57,6 +60,7 @@ class TrainConfig:
     model: dict[str, Any] = field(default_factory=dict)
     weights: dict[str, float] = field(default_factory=dict)
     max_samples: int = 0
+    regressors: str = ""
     warmup_steps: int = 25
     ramp_steps: int = 25
 

@@ -18,7 +18,13 @@ from sizer.body import BodyModel
 from sizer.data import SizePairs, SizerDataset
 from sizer.garments import template
 from sizer.garments.template import body_fingerprint
-from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, SizerNet
+from sizer.models import (
+    ParserNet,
+    PoseRegressor,
+    ShapeRegressor,
+    SizerNet,
+    regressed_smooth_body,
+)
 from sizer.training.config import TrainConfig
 
 __all__ = [
@@ -33,7 +39,8 @@ __all__ = [
 # Loss weights the paper does not give; chosen so each term starts within
 # an order of magnitude of the vertex term on the tiny preset.
 # "soft" supervises ParserNet's softmax branch alone (see sizer.models.parser);
-# it fades out as the branch is blended into W, leaving eq. 8.
+# it fades out as the branch is blended into W, leaving eq. 8. "under" holds
+# the body network's covered region to the smooth body (losses.under_cloth_l1).
 PARSER_WEIGHTS = {
     "vertex": 1.0,
     "normal": 0.01,
@@ -41,6 +48,7 @@ PARSER_WEIGHTS = {
     "interp": 1.0,
     "w": 0.1,
     "soft": 1.0,
+    "under": 1.0,
 }
 SIZER_WEIGHTS = {"vertex": 1.0, "normal": 0.01, "laplacian": 1.0, "interp": 1.0}
 POSESHAPE_WEIGHTS = {"pose": 1.0, "shape": 10.0, "vertex": 1.0}
@@ -181,8 +189,10 @@ class PoseShapeTask(Task):
 
 class ParserTask(Task):
     """ParserNet for one garment class (eqs. 8-9, 11-14), or the body
-    network `f^B` for "body" (eq. 10 against the clothed input, with the
-    smooth body from the reference β, θ)."""
+    network `f^B` for "body" (eq. 10 against the clothed input and its
+    complement against the smooth body). The body network's smooth body is
+    the regressors' prediction when `config.regressors` names them, as in
+    the pipeline (paper Sec. 4.3), else the reference β, θ's."""
 
     defaults = PARSER_WEIGHTS
 
@@ -191,6 +201,11 @@ class ParserTask(Task):
         self.is_body = config.garment_class == "body"
         self.template = None if self.is_body else template(config.garment_class, body)
         self._skin: dict[tuple[str, ...], torch.Tensor] = {}
+        self.regressors: tuple[PoseRegressor, ShapeRegressor] | None = None
+        if config.regressors:
+            if not self.is_body:
+                raise ValueError("regressors: only the body network uses a smooth body")
+            self.regressors = _load_regressors(config.regressors, body)
 
     @property
     def is_fc(self) -> bool:
@@ -238,6 +253,7 @@ class ParserTask(Task):
             out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
             if self.is_body:
                 out["skin_weights"] = self._covered(tuple(sorted(item["garment_classes"])))
+                out["skin"] = out["skin_weights"] > 0.5
             else:
                 out["garment"] = item["garments"][self.config.garment_class]
             return out
@@ -249,18 +265,38 @@ class ParserTask(Task):
         w = self.weights
         if self.is_body:
             with torch.no_grad():
-                smooth = self.body(batch["betas"], batch["pose"]).vertices
+                if self.regressors is None:
+                    smooth = self.body(batch["betas"], batch["pose"]).vertices
+                else:
+                    pose_net, shape_net = self.regressors
+                    smooth = regressed_smooth_body(
+                        self.body, pose_net, shape_net, registration, batch["skin"]
+                    ).vertices
             out = model(registration, smooth_body=smooth)
             fade = 1.0 - float(_module(model).mix)
             skin = batch["skin_weights"]
-            vertex = losses.body_geodesic_l1(out.vertices, registration, skin)
-            soft = losses.body_geodesic_l1(out.soft_vertices, registration, skin)
+
+            def body_terms(vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+                return (
+                    losses.body_geodesic_l1(vertices, registration, skin),
+                    losses.under_cloth_l1(vertices, smooth, skin),
+                )
+
+            vertex, under = body_terms(out.vertices)
+            soft_vertex, soft_under = body_terms(out.soft_vertices)
+            soft = w["vertex"] * soft_vertex + w["under"] * soft_under
             regular = losses.weight_regularizer(
                 out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
             )
-            loss = w["vertex"] * vertex + w["w"] * regular + fade * w["soft"] * soft
+            loss = (
+                w["vertex"] * vertex
+                + w["under"] * under
+                + w["w"] * regular
+                + fade * w["soft"] * soft
+            )
             terms = {
                 "vertex": w["vertex"] * vertex.item(),
+                "under": w["under"] * under.item(),
                 "w": w["w"] * regular.item(),
                 "soft": fade * w["soft"] * soft.item(),
             }
@@ -290,6 +326,28 @@ class ParserTask(Task):
         loss = sum((scale[name] * value for name, value in values.items()), torch.zeros(()))
         terms = {name: (scale[name] * value).item() for name, value in values.items()}
         return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
+
+
+def _load_regressors(source: str, body: BodyModel) -> tuple[PoseRegressor, ShapeRegressor]:
+    """The frozen regressors of a poseshape run's checkpoint, or the shipped
+    ones for "pretrained"."""
+    from sizer.models.pretrained import load_pretrained
+    from sizer.training.checkpoint import load_model
+
+    if source == "pretrained":
+        pose_net = load_pretrained("pose", body=body)
+        shape_net = load_pretrained("shape", body=body)
+    else:
+        both = load_model(source, body)
+        if not isinstance(both, _PoseShape):
+            raise ValueError(f"regressors: {source} is not a poseshape run's checkpoint")
+        pose_net, shape_net = both.pose, both.shape
+    assert isinstance(pose_net, PoseRegressor)
+    assert isinstance(shape_net, ShapeRegressor)
+    device = body.template.device
+    for network in (pose_net, shape_net):
+        network.to(device).eval().requires_grad_(False)
+    return pose_net, shape_net
 
 
 class SizerTask(Task):
