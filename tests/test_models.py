@@ -61,14 +61,18 @@ def test_parser_starts_at_the_cutout(
     assert all(p.grad is not None for p in net.parameters() if p.requires_grad)
 
 
-def test_body_parser_starts_at_the_smooth_body(
+def test_body_parser_starts_at_the_skin_and_the_smooth_body(
     model: body.BodyModel, posed: tuple[torch.Tensor, ...]
 ) -> None:
     net = ParserNet(model, None, hidden=32)
     smooth = posed[2] + 0.01
-    out = net(posed[2], smooth_body=smooth)
+    skin = torch.ones(posed[2].shape[:2], dtype=torch.bool)
+    skin[0, 5000:] = False  # the first body is covered from vertex 5000 on
+    out = net(posed[2], smooth_body=smooth, skin=skin)
     assert out.weights.shape == (2, model.num_vertices, 51)
-    torch.testing.assert_close(out.vertices, smooth, atol=1e-6, rtol=0)
+    # The body's cut-out: the input on visible skin, the smooth body under cloth.
+    expected = torch.where(skin[..., None], posed[2], smooth)
+    torch.testing.assert_close(out.vertices, expected, atol=1e-6, rtol=0)
     with pytest.raises(ValueError, match="needs smooth_body"):
         net(posed[2])
 
@@ -102,34 +106,46 @@ def test_body_parser_keeps_the_smooth_body_under_the_cloth(
     torch.manual_seed(0)
     net = ParserNet(model, None, hidden=32, readout_rank=0)
     net.mix.fill_(1.0)
-    smooth = posed[2]
+    smooth = posed[2][:1].expand(2, -1, -1)
     covered = np.zeros(model.num_vertices, dtype=bool)
     covered[garments.template("t-shirt", model).covered_body_vertices] = True
-    skin = torch.tensor(
-        losses.skin_weights(model.template.numpy(), model.faces.numpy(), covered),
-        dtype=torch.float32,
-    )
-    # The input: cloth 1 cm out along the normals where the t-shirt covers.
+    # The same input twice, 1 cm out along the normals where a t-shirt
+    # covers: a t-shirt on the first body, bare skin (a fuller torso than
+    # the smooth body's) on the second. Only `skin` tells them apart.
     normals = vertex_normals(smooth, model.faces)
     registration = smooth + 0.01 * torch.from_numpy(covered)[None, :, None] * normals
+    skin = torch.from_numpy(np.stack([~covered, np.ones_like(covered)]))  # (2, V)
+    weights = torch.tensor(
+        np.stack(
+            [
+                losses.skin_weights(model.template.numpy(), model.faces.numpy(), covered),
+                np.ones(model.num_vertices),
+            ]
+        ),
+        dtype=torch.float32,
+    )
     optimiser = torch.optim.Adam(net.parameters(), lr=1e-2, eps=1e-15)
     for _ in range(40):
         optimiser.zero_grad()
-        predicted = net(registration, smooth_body=smooth).vertices
-        loss = losses.body_geodesic_l1(predicted, registration, skin)
+        predicted = net(registration, smooth_body=smooth, skin=skin).vertices
+        loss = losses.body_geodesic_l1(predicted, registration, weights)
         if hold_covered:
-            loss = loss + losses.under_cloth_l1(predicted, smooth, skin)
+            loss = loss + losses.under_cloth_l1(predicted, smooth, weights)
         torch.autograd.backward(loss)
         optimiser.step()
     with torch.no_grad():
-        predicted = net(registration, smooth_body=smooth).vertices
-    deep = torch.from_numpy(skin.numpy() < 0.05)  # well under the cloth
-    off_smooth = (predicted - smooth).norm(dim=-1)[:, deep].mean()
+        predicted = net(registration, smooth_body=smooth, skin=skin).vertices
+    deep = torch.from_numpy(weights[0].numpy() < 0.05)  # well under the t-shirt
+    off_smooth = (predicted[0] - smooth[0]).norm(dim=-1)[deep].mean()
+    # The bare torso keeps its detail either way.
+    assert (predicted[1] - registration[1]).norm(dim=-1)[deep].mean() < 0.002
     if hold_covered:
         assert off_smooth < 0.002
     else:
         # Eq. 10 alone lets the covered body drift onto the cloth.
         assert off_smooth > 0.004
+    with pytest.raises(ValueError, match="needs skin"):
+        net(registration, smooth_body=smooth)
 
 
 def test_parser_training_lowers_the_losses(

@@ -115,6 +115,31 @@ def test_body_network_trains_on_the_regressors_smooth_body(
         )
 
 
+def test_body_truth_term_is_the_l1_to_the_true_body(tiny_dataset: Path) -> None:
+    from torch.utils.data import default_collate
+
+    from sizer import body
+    from sizer.training.tasks import ParserTask
+
+    # Only "truth" weighs: the loss is eq. 9 against the body under the cloth.
+    weights = {"vertex": 0.0, "under": 0.0, "w": 0.0, "soft": 0.0, "truth": 1.0}
+    config = load_config(
+        task="parser", data=str(tiny_dataset), out="o", garment_class="body", weights=weights
+    )
+    task = ParserTask(config, body.load("default"))
+    model = task.build_model()
+    items = task.dataset("train")
+    batch = default_collate([items[0], items[1]])
+    result = task.step(model, batch)
+    with torch.no_grad():
+        smooth = task.body(batch["betas"], batch["pose"]).vertices
+        predicted = model(batch["registration"], smooth_body=smooth, skin=batch["skin"]).vertices
+    naive = (predicted - batch["body"]).abs().sum(dim=-1).mean()
+    torch.testing.assert_close(result.loss.detach(), naive, rtol=1e-5, atol=0)
+    assert result.terms["vertex"] == 0.0
+    assert result.terms["truth"] > 0.0
+
+
 def test_cosine_schedule_ends_near_zero(tiny_dataset: Path, tmp_path: Path) -> None:
     config = load_config(
         preset_path("sizer-smoke"),

@@ -100,11 +100,10 @@ def parse_mesh(
     for name in garment_classes:
         covered[template(name, model).covered_body_vertices] = True
     with torch.no_grad():
-        fit = regressed_smooth_body(
-            model, pose_net, shape_net, mesh, torch.from_numpy(~covered)[None]
-        )
+        skin = torch.from_numpy(~covered)[None]  # (1, V)
+        fit = regressed_smooth_body(model, pose_net, shape_net, mesh, skin)
         betas, pose, trans, smooth = fit.betas, fit.pose, fit.trans[0], fit.vertices
-        under = nets["body"](mesh, smooth_body=smooth).vertices
+        under = nets["body"](mesh, smooth_body=smooth, skin=skin).vertices
         garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
     return ParsedMesh(
         betas=betas[0].double().numpy(),

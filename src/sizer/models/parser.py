@@ -36,9 +36,16 @@ whole run of the polo: its gradient at the cut-out is first-order in the
 loss terms, and the Laplacian's can outweigh the vertex term's.) `W`
 stays convex: a mix of two convex rows.
 The body network's neighbourhoods get one more slot, the smooth body
-vertex from the pose/shape regressors, which holds the whole cut-out
-weight: covered regions keep the smooth body, and training moves visible
-skin onto `M`.
+vertex from the pose/shape regressors. Its cut-out is per input: the input
+vertex itself on the visible skin (the paper's `I^s M`) and the smooth body
+slot under the clothing, from `skin`, the vertices the worn garment
+classes leave bare (known wherever the garment layers are parsed); the
+network also reads `skin`, and training refines the start (near the
+boundary, where cloth is tight). With the smooth slot as the only start
+and no `skin` the network had to tell a forearm in a long sleeve from a
+bare one by geometry alone; it gave every vertex some garment covers the
+smooth body (9.8 mm off where such a vertex was bare, against 0.1 mm on
+vertices no garment covers), its softmax saturated there.
 """
 
 from __future__ import annotations
@@ -128,6 +135,10 @@ class ParserNet(nn.Module):
             neighbours = np.concatenate([neighbours, smooth_slot], axis=1)
             prior = np.zeros(neighbours.shape)
             prior[:, -1] = 1.0
+            # The cut-out of a visible skin vertex is the input vertex itself.
+            skin_prior = (neighbours == np.arange(count)[:, None]).astype(np.float64)
+            if not np.all(skin_prior.sum(axis=1) == 1.0):
+                raise ValueError("body neighbourhoods must hold each vertex once")
             rest_positions = rest
         else:
             if k <= template.neighbourhoods.shape[1]:
@@ -156,12 +167,16 @@ class ParserNet(nn.Module):
         self.register_buffer(
             "log_prior", torch.tensor(np.log(prior + SOFT_FLOOR), dtype=torch.float32)
         )
+        if template is None:
+            self.register_buffer("skin_prior", torch.tensor(skin_prior, dtype=torch.float32))
         self.register_buffer("mix", torch.zeros(()))
         self.register_buffer("rest_positions", torch.tensor(rest_positions, dtype=torch.float32))
         self.register_buffer(
             "global_ids", torch.from_numpy(farthest_points(rest, min(global_points, len(rest))))
         )
         slots = neighbours.shape[1]
+        # The body network's one extra input per vertex: is it visible skin.
+        skin_inputs = 1 if template is None else 0
         if arch == "local":
             self.global_code = nn.Sequential(
                 nn.Linear(6 * len(self.global_ids), 128), nn.ReLU(), nn.Linear(128, code)
@@ -177,7 +192,7 @@ class ParserNet(nn.Module):
                 self.vertex_readout = nn.Parameter(torch.zeros(count, slots, readout_rank))
                 self.readout_code = nn.Linear(code, readout_rank)
             self.net = nn.Sequential(
-                nn.Linear(6 * slots + 3 + code, hidden),
+                nn.Linear(6 * slots + 3 + code + skin_inputs, hidden),
                 nn.ReLU(),
                 nn.Linear(hidden, hidden),
                 nn.ReLU(),
@@ -185,7 +200,7 @@ class ParserNet(nn.Module):
             )
         else:
             self.net = nn.Sequential(
-                nn.Linear(6 * body.num_vertices, hidden),
+                nn.Linear((6 + skin_inputs) * body.num_vertices, hidden),
                 nn.ReLU(),
                 nn.Linear(hidden, hidden),
                 nn.ReLU(),
@@ -198,6 +213,7 @@ class ParserNet(nn.Module):
     neighbours: torch.Tensor
     prior: torch.Tensor
     log_prior: torch.Tensor
+    skin_prior: torch.Tensor  # the body network's only
     rest_positions: torch.Tensor
     global_ids: torch.Tensor
     mix: torch.Tensor
@@ -207,6 +223,7 @@ class ParserNet(nn.Module):
         registration: torch.Tensor,
         normals: torch.Tensor | None = None,
         smooth_body: torch.Tensor | None = None,
+        skin: torch.Tensor | None = None,
     ) -> ParserOutput:
         """Parse `registration` (B, V, 3) `M`.
 
@@ -215,6 +232,9 @@ class ParserNet(nn.Module):
             normals: (B, V, 3) its vertex normals (computed when None).
             smooth_body: (B, V, 3) the smooth body `M(β̂, θ̂, 0)`; required
                 by the body network, unused by garment networks.
+            skin: (B, V) bool, the vertices no worn garment covers (the
+                complement of the worn templates' `covered_body_vertices`);
+                required by the body network, unused by garment networks.
         """
         expected = (self.num_body_vertices, 3)
         if registration.ndim != 3 or tuple(registration.shape[1:]) != expected:
@@ -231,13 +251,25 @@ class ParserNet(nn.Module):
                     "the body network needs smooth_body (B, V, 3) like the registration, got "
                     f"{None if smooth_body is None else tuple(smooth_body.shape)}"
                 )
+            if skin is None or skin.shape != registration.shape[:2]:
+                raise ValueError(
+                    f"the body network needs skin (B, V) = {tuple(registration.shape[:2])}, the "
+                    f"vertices no garment covers, got {None if skin is None else tuple(skin.shape)}"
+                )
             sources = torch.cat([registration, smooth_body], dim=1)  # (B, 2V, 3)
             source_normals = torch.cat([normals, vertex_normals(smooth_body, self.faces)], dim=1)
+            visible = skin.to(registration.dtype)[..., None]  # (B, V, 1)
+            extra = [visible]
+            prior = visible * self.skin_prior + (1.0 - visible) * self.prior  # (B, m, K)
+            log_prior = torch.log(prior + SOFT_FLOOR)
+        else:
+            extra = []
+            prior, log_prior = self.prior[None], self.log_prior[None]  # (1, m, K)
         batch = registration.shape[0]
         centre = registration.mean(dim=1, keepdim=True)  # (B, 1, 3)
         if self.arch == "local":
             gathered = sources[:, self.neighbours]  # (B, m, K, 3)
-            cutout = (self.prior[None, :, :, None] * gathered).sum(dim=2)  # (B, m, 3)
+            cutout = (prior[..., None] * gathered).sum(dim=2)  # (B, m, 3)
             local = torch.cat(
                 [gathered - cutout[:, :, None], source_normals[:, self.neighbours]], dim=-1
             ).flatten(2)  # (B, m, 6K)
@@ -250,6 +282,7 @@ class ParserNet(nn.Module):
                     local,
                     self.rest_positions.expand(batch, -1, -1),
                     code[:, None].expand(-1, self.num_vertices, -1),
+                    *extra,
                 ],
                 dim=-1,
             )
@@ -260,10 +293,11 @@ class ParserNet(nn.Module):
                 )
             logits = self.net(features) + VERTEX_LOGIT_SCALE * own  # (B, m, K)
         else:
-            flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
+            flat = torch.cat([registration - centre, normals, *extra], dim=-1).flatten(1)
+            # (B, 6V), the body network's (B, 7V)
             logits = self.net(flat).reshape(batch, self.num_vertices, -1)  # (B, m, K)
-        soft = torch.softmax(logits + self.log_prior, dim=-1)
-        weights = (1.0 - self.mix) * self.prior + self.mix * soft
+        soft = torch.softmax(logits + log_prior, dim=-1)
+        weights = (1.0 - self.mix) * prior + self.mix * soft
         sources = sources.to(weights.dtype)
         vertices = torch_gather_sum(weights, self.neighbours, sources)
         soft_vertices = torch_gather_sum(soft, self.neighbours, sources)

@@ -40,7 +40,9 @@ __all__ = [
 # an order of magnitude of the vertex term on the tiny preset.
 # "soft" supervises ParserNet's softmax branch alone (see sizer.models.parser);
 # it fades out as the branch is blended into W, leaving eq. 8. "under" holds
-# the body network's covered region to the smooth body (losses.under_cloth_l1).
+# the body network's covered region to the smooth body (losses.under_cloth_l1);
+# "truth" is eq. 9 on the body against the true body under the clothing,
+# which only synthetic data has (the paper's scans do not: 0 by default).
 PARSER_WEIGHTS = {
     "vertex": 1.0,
     "normal": 0.01,
@@ -49,6 +51,7 @@ PARSER_WEIGHTS = {
     "w": 0.1,
     "soft": 1.0,
     "under": 1.0,
+    "truth": 0.0,
 }
 SIZER_WEIGHTS = {"vertex": 1.0, "normal": 0.01, "laplacian": 1.0, "interp": 1.0}
 POSESHAPE_WEIGHTS = {"pose": 1.0, "shape": 10.0, "vertex": 1.0}
@@ -200,7 +203,7 @@ class ParserTask(Task):
         super().__init__(config, body)
         self.is_body = config.garment_class == "body"
         self.template = None if self.is_body else template(config.garment_class, body)
-        self._skin: dict[tuple[str, ...], torch.Tensor] = {}
+        self._skin: dict[tuple[str, ...], tuple[torch.Tensor, torch.Tensor]] = {}
         self.regressors: tuple[PoseRegressor, ShapeRegressor] | None = None
         if config.regressors:
             if not self.is_body:
@@ -232,7 +235,8 @@ class ParserTask(Task):
             return 0.0
         return min(1.0, (ramped + 1) / max(self.config.ramp_steps, 1))
 
-    def _covered(self, classes: tuple[str, ...]) -> torch.Tensor:
+    def _covered(self, classes: tuple[str, ...]) -> tuple[torch.Tensor, torch.Tensor]:
+        """An outfit's skin weights `w_geo` (V,) and visible skin (V,) bool."""
         if classes not in self._skin:
             covered = np.zeros(self.body.num_vertices, dtype=bool)
             for name in classes:
@@ -241,7 +245,10 @@ class ParserTask(Task):
             rest = self.body.template.detach().cpu().numpy()
             faces = self.body.faces.cpu().numpy()
             weights = losses.skin_weights(rest, faces, covered)
-            self._skin[classes] = torch.tensor(weights, dtype=torch.float32)
+            self._skin[classes] = (
+                torch.tensor(weights, dtype=torch.float32),
+                torch.from_numpy(~covered),
+            )
         return self._skin[classes]
 
     def dataset(self, split: str) -> TaskItems:
@@ -252,8 +259,8 @@ class ParserTask(Task):
         def keys(item: dict[str, Any]) -> dict[str, torch.Tensor]:
             out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
             if self.is_body:
-                out["skin_weights"] = self._covered(tuple(sorted(item["garment_classes"])))
-                out["skin"] = out["skin_weights"] > 0.5
+                outfit = tuple(sorted(item["garment_classes"]))
+                out["skin_weights"], out["skin"] = self._covered(outfit)
             else:
                 out["garment"] = item["garments"][self.config.garment_class]
             return out
@@ -272,34 +279,28 @@ class ParserTask(Task):
                     smooth = regressed_smooth_body(
                         self.body, pose_net, shape_net, registration, batch["skin"]
                     ).vertices
-            out = model(registration, smooth_body=smooth)
+            out = model(registration, smooth_body=smooth, skin=batch["skin"])
             fade = 1.0 - float(_module(model).mix)
             skin = batch["skin_weights"]
 
-            def body_terms(vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-                return (
-                    losses.body_geodesic_l1(vertices, registration, skin),
-                    losses.under_cloth_l1(vertices, smooth, skin),
-                )
+            def body_terms(vertices: torch.Tensor) -> dict[str, torch.Tensor]:
+                return {
+                    "vertex": losses.body_geodesic_l1(vertices, registration, skin),
+                    "under": losses.under_cloth_l1(vertices, smooth, skin),
+                    "truth": losses.vertex_l1(vertices, batch["body"]),
+                }
 
-            vertex, under = body_terms(out.vertices)
-            soft_vertex, soft_under = body_terms(out.soft_vertices)
-            soft = w["vertex"] * soft_vertex + w["under"] * soft_under
-            regular = losses.weight_regularizer(
+            values = body_terms(out.vertices)
+            soft = sum(
+                (w[name] * value for name, value in body_terms(out.soft_vertices).items()),
+                torch.zeros(()),
+            )
+            values["w"] = losses.weight_regularizer(
                 out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
             )
-            loss = (
-                w["vertex"] * vertex
-                + w["under"] * under
-                + w["w"] * regular
-                + fade * w["soft"] * soft
-            )
-            terms = {
-                "vertex": w["vertex"] * vertex.item(),
-                "under": w["under"] * under.item(),
-                "w": w["w"] * regular.item(),
-                "soft": fade * w["soft"] * soft.item(),
-            }
+            terms = {name: w[name] * value.item() for name, value in values.items()}
+            terms["soft"] = fade * w["soft"] * soft.item()
+            loss = sum((w[name] * value for name, value in values.items()), fade * w["soft"] * soft)
             error = _per_sample_error(out.vertices, batch["body"])
             return StepResult(loss, terms, error, len(registration))
         assert self.template is not None
