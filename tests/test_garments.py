@@ -137,6 +137,15 @@ def test_body_map_anchors_and_neighbourhoods(model: BodyModel, name: str) -> Non
         assert support <= set(template.neighbourhoods[row].tolist())
 
 
+def test_visible_skin_is_what_no_worn_garment_covers(model: BodyModel) -> None:
+    outfit = ["t-shirt", "pants"]
+    covered_by = [set(garments.template(name, model).covered_body_vertices) for name in outfit]
+    skin = garments.visible_skin(outfit, model)
+    assert skin.shape == (model.num_vertices,)
+    assert set(np.flatnonzero(~skin)) == covered_by[0] | covered_by[1]
+    assert garments.visible_skin([], model).all()
+
+
 @pytest.mark.parametrize("name", ["t-shirt", "pants", "skirt"])
 def test_garment_function_at_zero_offsets(model: BodyModel, name: str) -> None:
     template = garments.template(name, model)

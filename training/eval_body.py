@@ -21,7 +21,7 @@ import torch
 
 from sizer import body as body_models
 from sizer.data import SizerDataset
-from sizer.garments import template
+from sizer.garments import visible_skin
 from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
 from sizer.models.pretrained import load_pretrained
 from sizer.training import load_model
@@ -30,8 +30,10 @@ from sizer.training import load_model
 def _networks(
     args: argparse.Namespace, body: body_models.BodyModel
 ) -> tuple[ParserNet, PoseRegressor, ShapeRegressor]:
-    parser = load_model(args.body_parser, body) if args.body_parser else None
-    parser = parser or load_pretrained("parser", "body", body)
+    if args.body_parser:
+        parser = load_model(args.body_parser, body)
+    else:
+        parser = load_pretrained("parser", "body", body)
     if args.regressors:
         both = load_model(args.regressors, body)
         pose, shape = both.pose, both.shape
@@ -69,10 +71,8 @@ def main() -> int:
             item = samples[index]
             registration = item["registration"].float()[None]  # (1, V, 3)
             truth = item["body"].float()
-            covered = torch.zeros(body.num_vertices, dtype=torch.bool)
-            for name in item["garment_classes"]:
-                covered[template(name, body).covered_body_vertices] = True
-            skin = ~covered[None]  # (1, V)
+            skin = torch.from_numpy(visible_skin(item["garment_classes"], body))[None]  # (1, V)
+            covered = ~skin[0]
             smooth = regressed_smooth_body(body, pose_net, shape_net, registration, skin).vertices
             under = parser(registration, smooth_body=smooth, skin=skin).vertices
             everywhere = torch.ones_like(covered)

@@ -13,7 +13,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import BodyModel
-from sizer.garments import template
+from sizer.garments import template, visible_skin
 from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
 
 __all__ = ["ParsedMesh", "check_registration", "default_body", "parse_mesh"]
@@ -96,11 +96,8 @@ def parse_mesh(
     pose_net = pose_regressor or load_pretrained("pose", body=model)
     shape_net = shape_regressor or load_pretrained("shape", body=model)
     mesh = torch.from_numpy(vertices)[None]  # (1, V, 3)
-    covered = np.zeros(model.num_vertices, dtype=bool)
-    for name in garment_classes:
-        covered[template(name, model).covered_body_vertices] = True
     with torch.no_grad():
-        skin = torch.from_numpy(~covered)[None]  # (1, V)
+        skin = torch.from_numpy(visible_skin(garment_classes, model))[None]  # (1, V)
         fit = regressed_smooth_body(model, pose_net, shape_net, mesh, skin)
         betas, pose, trans, smooth = fit.betas, fit.pose, fit.trans[0], fit.vertices
         under = nets["body"](mesh, smooth_body=smooth, skin=skin).vertices

@@ -8,7 +8,13 @@ from sizer.garments.garment import (
     garment_offsets,
     garment_vertices,
 )
-from sizer.garments.template import EDGE_LENGTH, NEIGHBOURHOOD, GarmentTemplate, template
+from sizer.garments.template import (
+    EDGE_LENGTH,
+    NEIGHBOURHOOD,
+    GarmentTemplate,
+    template,
+    visible_skin,
+)
 
 __all__ = [
     "EDGE_LENGTH",
@@ -22,4 +28,5 @@ __all__ = [
     "garment_vertices",
     "spec",
     "template",
+    "visible_skin",
 ]

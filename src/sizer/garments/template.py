@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import weakref
+from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import resources
 from typing import Literal
@@ -39,6 +40,7 @@ __all__ = [
     "build_geometry",
     "geometry_arrays",
     "template",
+    "visible_skin",
 ]
 
 EDGE_LENGTH = 0.012  # m, the remeshing target (DESIGN §5: ~12 mm worked)
@@ -124,6 +126,15 @@ def template(name: str, body: BodyModel) -> GarmentTemplate:
         geometry = _shipped(name, body) or build_geometry(name, body)
         built[name] = _complete(name, geometry, body)
     return built[name]
+
+
+def visible_skin(garment_classes: Iterable[str], body: BodyModel) -> NDArray[np.bool_]:
+    """(V,) bool: the body vertices none of `garment_classes` covers (the
+    body network's `skin`, and where the regressors' body is laid)."""
+    covered = np.zeros(body.num_vertices, dtype=bool)
+    for name in garment_classes:
+        covered[template(name, body).covered_body_vertices] = True
+    return ~covered
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 from torch import nn
 from torch.utils.data import Dataset
@@ -16,7 +15,7 @@ from sizer import losses
 from sizer.baselines.fc import FCParser
 from sizer.body import BodyModel
 from sizer.data import SizePairs, SizerDataset
-from sizer.garments import template
+from sizer.garments import template, visible_skin
 from sizer.garments.template import body_fingerprint
 from sizer.models import (
     ParserNet,
@@ -238,16 +237,13 @@ class ParserTask(Task):
     def _covered(self, classes: tuple[str, ...]) -> tuple[torch.Tensor, torch.Tensor]:
         """An outfit's skin weights `w_geo` (V,) and visible skin (V,) bool."""
         if classes not in self._skin:
-            covered = np.zeros(self.body.num_vertices, dtype=bool)
-            for name in classes:
-                tpl = template(name, self.body)
-                covered[tpl.covered_body_vertices] = True
+            skin = visible_skin(classes, self.body)
             rest = self.body.template.detach().cpu().numpy()
             faces = self.body.faces.cpu().numpy()
-            weights = losses.skin_weights(rest, faces, covered)
+            weights = losses.skin_weights(rest, faces, ~skin)
             self._skin[classes] = (
                 torch.tensor(weights, dtype=torch.float32),
-                torch.from_numpy(~covered),
+                torch.from_numpy(skin),
             )
         return self._skin[classes]
 
