@@ -12,18 +12,22 @@ import os
 
 from sizer.body.data import REGIONS, SMPL_JOINT_NAMES, BodyModelData, regions_from_weights
 from sizer.body.default import load_default
+from sizer.body.measurements import BodyMeasurements, Landmarks, measure
 from sizer.body.model import BodyModel, BodyOutput
 from sizer.body.smpl_files import load_smpl
 
 __all__ = [
     "REGIONS",
     "SMPL_JOINT_NAMES",
+    "BodyMeasurements",
     "BodyModel",
     "BodyModelData",
     "BodyOutput",
+    "Landmarks",
     "load",
     "load_default",
     "load_smpl",
+    "measure",
     "regions_from_weights",
 ]
 

@@ -6,6 +6,7 @@ from sizer.geometry.closest import ClosestPoints, MeshBVH, closest_points, signe
 from sizer.geometry.gather import GatherSum, gather_sum, gather_sum_backward, torch_gather_sum
 from sizer.geometry.graph import GeodesicNeighbours, geodesic_distances, geodesic_knn, mesh_edges
 from sizer.geometry.measures import face_normals, surface_area, vertex_error, vertex_normals
+from sizer.geometry.sections import girth, hull_perimeter, plane_section
 from sizer.geometry.shapes import body_like, points_near_surface, sample_surface, uv_sphere
 
 __all__ = [
@@ -20,7 +21,10 @@ __all__ = [
     "gather_sum_backward",
     "geodesic_distances",
     "geodesic_knn",
+    "girth",
+    "hull_perimeter",
     "mesh_edges",
+    "plane_section",
     "points_near_surface",
     "sample_surface",
     "signed_distances",

@@ -1,0 +1,215 @@
+"""Sewing a pattern onto a body and draping it with newton's Style3D cloth
+solver (generator v2).
+
+The sewn mesh (`sizer.patterns.sew`) starts wrapped round the body with
+its seams merged, so the cloth next to a seam that starts apart is
+stretched. Two phases then make the garment:
+
+1. **closing**: small steps (1/300 s) without gravity and with particle
+   speeds capped, so the seams pull shut gently (at the normal step they
+   closed so violently that cloth passed through limbs); a lower garment's
+   waistband is held where it started meanwhile, or it would slide down;
+2. **settling**: normal steps (1/30 s) under gravity until 99 % of the
+   particles move slower than 1 cm/s.
+
+The rest shape is each triangle's flat panel coordinates.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sizer.data.synth.drape import _newton
+from sizer.geometry import MeshBVH, vertex_normals
+
+__all__ = ["SEWING", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
+
+
+@dataclass(frozen=True)
+class SewingSettings:
+    """Simulation settings of generator v2 (SI units)."""
+
+    closing_dt: float = 1.0 / 300
+    closing_steps: int = 150
+    closing_speed: float = 0.6  # m/s: particle speeds are capped at this while closing
+    settle_dt: float = 1.0 / 30
+    settle_frames: int = 90  # at most
+    min_settle_frames: int = 15
+    settle_speed: float = 0.01  # m/s: settled when the 99th percentile is below
+    iterations: int = 10
+    linear_iterations: int = 10
+    density: float = 0.18  # kg/m²
+    stretch: tuple[float, float, float] = (100.0, 100.0, 30.0)  # N/m: u, v, shear
+    bending: float = 5e-6
+    particle_radius: float = 0.003
+    contact_ke: float = 1.0e3
+    contact_kd: float = 1.0e-3
+    friction: float = 0.5
+    contact_margin: float = 0.005  # m: contact detection gap beyond the particle radius
+    start_clearance: float = 0.008  # m: start vertices closer to the body are pushed out to this
+
+
+SEWING = SewingSettings()
+
+
+@dataclass(frozen=True)
+class SewingResult:
+    """Attributes:
+    vertices: (N, 3) the draped garment.
+    settled: whether the speed criterion was met; p99_speed (m/s) at the end.
+    closing_seconds, settle_seconds: wall time per phase.
+    settle_frames: frames of the settling phase.
+    """
+
+    vertices: NDArray[np.float32]
+    settled: bool
+    p99_speed: float
+    closing_seconds: float
+    settle_seconds: float
+    settle_frames: int
+    history: list[float] = field(default_factory=list)
+
+
+def push_out(
+    vertices: NDArray[np.float64],
+    body_vertices: NDArray[np.float32],
+    body_faces: NDArray[np.int32],
+    clearance: float,
+) -> tuple[NDArray[np.float64], int]:
+    """Vertices inside the body or nearer than `clearance` moved out along
+    the body's normal at their closest point, to `clearance` outside."""
+    bvh = MeshBVH(body_vertices, body_faces)
+    signed = bvh.signed_distances(vertices)
+    near = signed < clearance
+    moved = vertices.copy()
+    if near.any():
+        hits = bvh.closest_points(vertices[near])
+        normals = vertex_normals(body_vertices, body_faces)
+        hit_normals = np.einsum("pk,pkc->pc", hits.barycentric, normals[body_faces[hits.face_ids]])
+        hit_normals /= np.maximum(np.linalg.norm(hit_normals, axis=1, keepdims=True), 1e-12)
+        moved[near] = hits.points + clearance * hit_normals
+    return moved, int(near.sum())
+
+
+def simulate_sewing(
+    collider_vertices: NDArray[np.float32],
+    collider_faces: NDArray[np.int32],
+    start: NDArray[np.float64],
+    faces: NDArray[np.int64],
+    rest: NDArray[np.float64],
+    stiffness_scale: NDArray[np.float64] | None = None,
+    held: NDArray[np.int64] | None = None,
+    settings: SewingSettings = SEWING,
+    device: str = "cpu",
+    progress: Callable[[str, int], None] | None = None,
+) -> SewingResult:
+    """Close the seams, then let the garment settle on a static collider.
+
+    Args:
+        collider_vertices, collider_faces: the body (and any garments under).
+        start: (N, 3) start positions (outside the collider).
+        faces: (F, 3) the sewn mesh; rest: (F, 3, 2) its panel coordinates.
+        stiffness_scale: (F,) multiplies the stretch stiffness per face.
+        held: vertices held in place while the seams close (a waistband).
+        device: "cpu" or a warp CUDA device ("cuda", "cuda:0").
+    """
+    wp, newton, style3d = _newton()
+    builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
+    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
+    shape = builder.default_shape_cfg.copy()
+    shape.ke, shape.kd, shape.mu = settings.contact_ke, settings.contact_kd, settings.friction
+    collider = newton.Mesh(
+        np.ascontiguousarray(collider_vertices, np.float32),
+        np.ascontiguousarray(collider_faces, np.int32).ravel(),
+    )
+    builder.add_shape_mesh(body=-1, mesh=collider, cfg=shape)
+    base = np.array(settings.stretch, dtype=np.float64)
+    stretch: Any
+    if stiffness_scale is None:
+        stretch = wp.vec3(*base)
+    else:
+        stretch = [wp.vec3(*(base * s)) for s in np.asarray(stiffness_scale, dtype=np.float64)]
+    style3d.add_cloth_mesh(
+        builder,
+        pos=wp.vec3(0.0, 0.0, 0.0),
+        rot=wp.quat_identity(),
+        vel=wp.vec3(0.0, 0.0, 0.0),
+        vertices=np.asarray(start, dtype=np.float64).tolist(),
+        indices=np.asarray(faces).ravel().tolist(),
+        density=settings.density,
+        panel_verts=np.asarray(rest).reshape(-1, 2).tolist(),
+        panel_indices=list(range(3 * len(faces))),
+        tri_aniso_ke=stretch,
+        edge_aniso_ke=wp.vec3(settings.bending, settings.bending, settings.bending),
+        particle_radius=settings.particle_radius,
+    )
+    model = builder.finalize(device=device)
+    model.soft_contact_ke = settings.contact_ke
+    model.soft_contact_kd = settings.contact_kd
+    model.soft_contact_mu = settings.friction
+    config = newton.solvers.SolverStyle3D.Config(
+        iterations=settings.iterations, linear_iterations=settings.linear_iterations
+    )
+    solver = newton.solvers.SolverStyle3D(model=model, config=config)
+    current, following = model.state(), model.state()
+    control = model.control()
+    pipeline = newton.CollisionPipeline(model, soft_contact_gap=settings.contact_margin)
+    contacts = pipeline.contacts()
+    masses = model.particle_mass.numpy()
+
+    def step(dt: float) -> None:
+        nonlocal current, following
+        pipeline.collide(current, contacts)
+        solver.step(current, following, control, contacts, dt)
+        current, following = following, current
+
+    started = time.perf_counter()
+    model.set_gravity((0.0, 0.0, 0.0))
+    if held is not None and len(held):
+        pinned = masses.copy()
+        pinned[held] = 0.0
+        model.particle_mass.assign(pinned)
+    for index in range(settings.closing_steps):
+        step(settings.closing_dt)
+        velocity = current.particle_qd.numpy()
+        speed = np.linalg.norm(velocity, axis=1)
+        fast = speed > settings.closing_speed
+        if fast.any():
+            velocity[fast] *= (settings.closing_speed / speed[fast])[:, None]
+            current.particle_qd.assign(velocity)
+        if progress is not None:
+            progress("closing", index)
+    closing_seconds = time.perf_counter() - started
+    model.particle_mass.assign(masses)
+    current.particle_qd.zero_()
+    model.set_gravity((0.0, 0.0, -9.81))
+    started = time.perf_counter()
+    history: list[float] = []
+    speed_p99 = float("inf")
+    frame = 0
+    for frame in range(1, settings.settle_frames + 1):
+        step(settings.settle_dt)
+        if progress is not None:
+            progress("settling", frame)
+        if frame % 5 == 0 or frame == settings.settle_frames:
+            speed_p99 = float(
+                np.percentile(np.linalg.norm(current.particle_qd.numpy(), axis=1), 99)
+            )
+            history.append(speed_p99)
+            if speed_p99 < settings.settle_speed and frame >= settings.min_settle_frames:
+                break
+    return SewingResult(
+        vertices=current.particle_q.numpy().astype(np.float32),
+        settled=speed_p99 < settings.settle_speed,
+        p99_speed=speed_p99,
+        closing_seconds=closing_seconds,
+        settle_seconds=time.perf_counter() - started,
+        settle_frames=frame,
+        history=history,
+    )

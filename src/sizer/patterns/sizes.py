@@ -1,0 +1,125 @@
+"""Size tables: garment measurements per letter size, the same for every
+wearer.
+
+Each class has its measurements at M and a grade (added per letter size
+step, S -> M -> L -> XL). The grade rules follow common apparel grading
+for regular-fit adult ranges: tops grade the chest 8 cm per size (men's
+ranges; women's are nearer 5 cm), waist and hip 5-8 cm, body length
+2-2.5 cm, sleeve 1-1.5 cm, shoulder 1.5 cm; trousers grade the waist and
+hip 6 cm, the thigh 3.5 cm, the knee 2 cm and the leg opening 1.5 cm. The
+base measurements at M are those of a regular-fit garment whose chart
+size M is worn at a body chest of about 96-100 cm (tops) or a body hip of
+about 98-102 cm (trousers): the chest ease of a regular knit tee is 6-10
+cm at its chart size. All values are centimetres, finished garment
+measurements (flat width x 2 for girths).
+
+| t-shirt | S | M | L | XL | grade |
+|---|---|---|---|---|---|
+| chest | 96 | 104 | 112 | 120 | 8 |
+| hem | 96 | 104 | 112 | 120 | 8 |
+| length (high shoulder point to hem) | 68 | 70 | 72 | 74 | 2 |
+| shoulder (across) | 44.5 | 46 | 47.5 | 49 | 1.5 |
+| armhole depth (from the high shoulder point) | 23.5 | 25 | 26.5 | 28 | 1.5 |
+| sleeve length | 19 | 20 | 21 | 22 | 1 |
+| sleeve at the biceps | 35.5 | 38 | 40.5 | 43 | 2.5 |
+| sleeve opening | 32 | 34 | 36 | 38 | 2 |
+| neck width | 17.5 | 18 | 18.5 | 19 | 0.5 |
+| front / back neck drop | 8.5 / 2.5 | 9 / 2.5 | 9.5 / 2.5 | 10 / 2.5 | 0.5 / 0 |
+
+| pants | S | M | L | XL | grade |
+|---|---|---|---|---|---|
+| waist (relaxed band) | 74 | 80 | 86 | 92 | 6 |
+| hip | 98 | 104 | 110 | 116 | 6 |
+| thigh | 60.5 | 64 | 67.5 | 71 | 3.5 |
+| knee | 46 | 48 | 50 | 52 | 2 |
+| leg opening | 40.5 | 42 | 43.5 | 45 | 1.5 |
+| front rise | 26 | 27 | 28 | 29 | 1 |
+| inseam | 75 | 76 | 77 | 78 | 1 |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sizer.data.store import SIZES
+
+__all__ = ["SIZE_TABLES", "SizeTable", "garment_measurements"]
+
+
+@dataclass(frozen=True)
+class SizeTable:
+    """Garment measurements (cm) at M and their grade per size step."""
+
+    base: dict[str, float]
+    grade: dict[str, float]
+
+    def at(self, size: str) -> dict[str, float]:
+        """The measurements of `size`, in metres."""
+        if size not in SIZES:
+            raise ValueError(f"size: expected one of {SIZES}, got {size!r}")
+        steps = SIZES.index(size) - SIZES.index("M")
+        return {
+            name: (value + steps * self.grade.get(name, 0.0)) / 100.0
+            for name, value in self.base.items()
+        }
+
+
+SIZE_TABLES = {
+    "t-shirt": SizeTable(
+        base={
+            "chest": 104.0,
+            "hem": 104.0,
+            "length": 70.0,
+            "shoulder": 46.0,
+            "shoulder_drop": 4.5,
+            "armhole_depth": 25.0,
+            "sleeve_length": 20.0,
+            "biceps": 38.0,
+            "sleeve_opening": 34.0,
+            "neck_width": 18.0,
+            "front_neck_drop": 9.0,
+            "back_neck_drop": 2.5,
+        },
+        grade={
+            "chest": 8.0,
+            "hem": 8.0,
+            "length": 2.0,
+            "shoulder": 1.5,
+            "armhole_depth": 1.5,
+            "sleeve_length": 1.0,
+            "biceps": 2.5,
+            "sleeve_opening": 2.0,
+            "neck_width": 0.5,
+            "front_neck_drop": 0.5,
+        },
+    ),
+    "pants": SizeTable(
+        base={
+            "waist": 80.0,
+            "hip": 104.0,
+            "thigh": 64.0,
+            "knee": 48.0,
+            "leg_opening": 42.0,
+            "rise": 27.0,
+            "inseam": 76.0,
+        },
+        grade={
+            "waist": 6.0,
+            "hip": 6.0,
+            "thigh": 3.5,
+            "knee": 2.0,
+            "leg_opening": 1.5,
+            "rise": 1.0,
+            "inseam": 1.0,
+        },
+    ),
+}
+
+
+def garment_measurements(garment_class: str, size: str) -> dict[str, float]:
+    """The size table's measurements of `garment_class` in `size` (m)."""
+    if garment_class not in SIZE_TABLES:
+        raise ValueError(
+            f"no size table for garment class {garment_class!r}; have {sorted(SIZE_TABLES)}"
+        )
+    return SIZE_TABLES[garment_class].at(size)

@@ -1,0 +1,175 @@
+"""Sewing patterns: drafting checks, triangulation, seams merged into one
+oriented mesh, and the size table's grading."""
+
+from __future__ import annotations
+
+import itertools
+from collections import Counter
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from sizer import body
+from sizer.data import SIZES
+from sizer.patterns import Edge, Panel, Pattern, Seam, sew, triangulate_panel
+from sizer.patterns.placement import BodyPlacement, place
+from sizer.patterns.programs import PROGRAMS, pattern
+from sizer.patterns.sizes import SIZE_TABLES
+
+
+def flat(p: Pattern) -> dict:
+    return {name: (lambda points: np.c_[points, np.zeros(len(points))]) for name in p.panels}
+
+
+def rectangle(name: str, width: float, height: float) -> Panel:
+    return Panel(
+        name,
+        (
+            Edge.line("bottom", (0, 0), (width, 0)),
+            Edge.line("right", (width, 0), (width, height)),
+            Edge.line("top", (width, height), (0, height)),
+            Edge.line("left", (0, height), (0, 0)),
+        ),
+    )
+
+
+def boundary_edges(faces: NDArray) -> tuple[Counter, Counter]:
+    directed: Counter = Counter()
+    for face in faces.tolist():
+        for a, b in zip(face, face[1:] + face[:1], strict=True):
+            directed[(a, b)] += 1
+    undirected: Counter = Counter()
+    for (a, b), count in directed.items():
+        undirected[(min(a, b), max(a, b))] += count
+    return directed, undirected
+
+
+def test_edges_sample_evenly_and_measure_their_length() -> None:
+    line = Edge.line("e", (0, 0), (0.3, 0.4))
+    assert line.length == pytest.approx(0.5)
+    samples = line.sample(5)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(samples, axis=0), axis=1), 0.1)
+    # A quarter circle as a cubic Bézier (the usual 0.5523 handles).
+    k = 0.5523
+    arc = Edge.curve("arc", (1, 0), (1, k), (k, 1), (0, 1))
+    assert arc.length == pytest.approx(np.pi / 2, 1e-3)
+    steps = np.linalg.norm(np.diff(arc.sample(20), axis=0), axis=1)
+    assert steps.max() / steps.min() < 1.02
+    polyline = Edge.polyline("p", (0, 0), (1, 0), (1, 2))
+    assert polyline.length == pytest.approx(3.0)
+    mirrored = arc.mirrored()
+    np.testing.assert_allclose(mirrored.start, (0, 1))
+    np.testing.assert_allclose(mirrored.end, (-1, 0))
+
+
+def test_panels_and_patterns_check_what_they_are_given() -> None:
+    square = rectangle("r", 1, 1)
+    clockwise = tuple(Edge(e.name, e.control[::-1]) for e in reversed(square.edges))
+    with pytest.raises(ValueError, match="clockwise"):
+        Panel("cw", clockwise)
+    with pytest.raises(ValueError, match="ends at"):
+        Panel("gap", (Edge.line("a", (0, 0), (1, 0)), Edge.line("b", (1, 0.1), (0, 0))))
+    a, b = rectangle("a", 0.3, 0.2), rectangle("b", 0.3, 0.5)
+    with pytest.raises(ValueError, match="differ by more than"):
+        Pattern("x", {"a": a, "b": b}, (Seam("a", "right", "b", "left"),))
+    with pytest.raises(ValueError, match="in two seams"):
+        Pattern("x", {"a": a}, (Seam("a", "right", "a", "left"), Seam("a", "left", "a", "right")))
+    with pytest.raises(ValueError, match="no edge"):
+        Pattern("x", {"a": a}, (Seam("a", "right", "a", "nowhere"),))
+
+
+def test_a_panel_triangulates_evenly_and_covers_its_area() -> None:
+    arm = pattern("t-shirt", "M").panels["sleeve_left"]
+    spacing = 0.015
+    counts = {edge.name: max(1, round(edge.length / spacing)) for edge in arm.edges}
+    mesh = triangulate_panel(arm, counts, spacing)
+    corners = mesh.points[mesh.faces]
+    u, w = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    signed = 0.5 * (u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
+    assert (signed > 0).all()  # counter-clockwise, no slivers flipped
+    outline = mesh.points[: sum(counts.values())]
+    x, y = outline[:, 0], outline[:, 1]
+    polygon_area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    assert signed.sum() == pytest.approx(polygon_area, rel=1e-9)
+    lengths = np.linalg.norm(np.concatenate([u, w, corners[:, 2] - corners[:, 1]]), axis=1)
+    assert spacing * 0.4 < np.median(lengths) < spacing * 1.3
+    assert lengths.max() < 2.2 * spacing
+    for name, indices in mesh.edge_points.items():
+        assert len(indices) == counts[name] + 1
+
+
+@pytest.mark.parametrize("garment_class", sorted(PROGRAMS))
+@pytest.mark.parametrize("size", SIZES)
+def test_programs_sew_into_one_oriented_mesh(garment_class: str, size: str) -> None:
+    p = pattern(garment_class, size)
+    mesh = sew(p, flat(p), spacing=0.02)
+    directed, undirected = boundary_edges(mesh.faces)
+    assert max(directed.values()) == 1  # consistently oriented: seams run opposite ways
+    assert set(undirected.values()) <= {1, 2}  # manifold
+    border = {edge for edge, count in undirected.items() if count == 1}
+    opening_edges = set()
+    for loop in mesh.openings.values():
+        opening_edges |= {(min(a, b), max(a, b)) for a, b in itertools.pairwise(loop)}
+    assert border == opening_edges  # every free edge is an opening, nothing else is open
+    assert mesh.rest_area == pytest.approx(p.area, rel=0.01)
+    assert np.isin(np.arange(len(mesh.vertices)), mesh.faces).all()
+
+
+def test_the_size_table_grades_every_pattern() -> None:
+    tee = {size: pattern("t-shirt", size) for size in SIZES}
+    # Front and back together span the garment's chest girth.
+    chest = [
+        np.ptp(tee[s].panels["front"].outline()[:, 0])
+        + np.ptp(tee[s].panels["back"].outline()[:, 0])
+        for s in SIZES
+    ]
+    np.testing.assert_allclose(chest, [0.96, 1.04, 1.12, 1.20], atol=1e-9)
+    areas = [tee[s].area for s in SIZES]
+    assert areas == sorted(areas)
+    trousers = [pattern("pants", s).area for s in SIZES]
+    assert trousers == sorted(trousers)
+    for table in SIZE_TABLES.values():
+        assert set(table.grade) <= set(table.base)
+    with pytest.raises(ValueError, match="size"):
+        pattern("t-shirt", "XXL")
+    with pytest.raises(ValueError, match="no garment program"):
+        pattern("kilt", "M")
+
+
+def test_placement_starts_seams_close_and_wraps_the_body() -> None:
+    model = body.load("default")
+    out = model()
+    placement = BodyPlacement.of(
+        out.vertices[0].numpy(),
+        model.faces.numpy(),
+        out.joints[0].numpy(),
+        model.joint_names,
+        model.region_labels.numpy(),
+    )
+    for garment_class in PROGRAMS:
+        p = pattern(garment_class, "M")
+        mesh = sew(p, place(p, placement), spacing=0.02)
+        assert mesh.seam_gap.max() < 0.08, (garment_class, mesh.seam_gap)
+        # Outward: face normals point away from the nearest bone under the
+        # panel (a sleeve's upper arm; else the torso's or a leg's axis).
+        corners = mesh.vertices[mesh.faces]
+        normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        centroid = corners.mean(axis=1)
+        j = placement.joints
+        trunk = [("pelvis", "neck")] + [(f"{s}_hip", f"{s}_ankle") for s in ("left", "right")]
+        closest = np.zeros_like(centroid)
+        for index, name in enumerate(mesh.panel_names):
+            side = name.removeprefix("sleeve_")
+            bones = [(f"{side}_shoulder", f"{side}_elbow")] if name.startswith("sleeve") else trunk
+            faces = mesh.face_panels == index
+            nearest = []
+            for a, b in bones:
+                ab = j[b] - j[a]
+                t = np.clip((centroid[faces] - j[a]) @ ab / (ab @ ab), 0, 1)
+                nearest.append(j[a] + t[:, None] * ab)
+            stacked = np.stack(nearest)  # (bones, f, 3)
+            pick = np.argmin(np.linalg.norm(stacked - centroid[faces], axis=2), axis=0)
+            closest[faces] = stacked[pick, np.arange(faces.sum())]
+        outward = np.einsum("fc,fc->f", normals, centroid - closest) > 0
+        assert outward.mean() > 0.95, (garment_class, outward.mean())  # a flipped panel: < 0.1
