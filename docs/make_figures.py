@@ -62,9 +62,72 @@ def garment_grid(shapes: int = 3, spacing: float = 0.95) -> None:
     image.crop((left, top, right, bottom)).save(OUT / "garment_classes.png")
 
 
+def _placed(points: np.ndarray, turn: bool, shift: np.ndarray) -> np.ndarray:
+    """Points moved to their column; for the side view the body is turned
+    90° about the up axis first, so one front render shows both views."""
+    turned = points[:, [1, 0, 2]] * np.array([1.0, -1.0, 1.0]) if turn else points
+    moved: np.ndarray = turned + shift
+    return moved
+
+
+def sewn_grid(sizes: tuple[str, ...] = ("S", "XL"), spacing: float = 0.95) -> None:
+    """Generator v2: a t-shirt over trousers sewn in each of `sizes` (the
+    same patterns for everyone) on a slim, an average and a heavy adult;
+    front view above, side view below. Needs the sim extra (about 30 s an
+    outfit)."""
+    from sizer.data.synth import Outfit
+    from sizer.data.synth.sewn import dress_sewn
+
+    model = body.load("default")
+    betas = spread_of_shapes(model, 3).double().numpy()
+    faces = model.faces.numpy()
+    rows: dict[str, list[viz.Layer]] = {"front": [], "side": []}
+    column = 0
+    for index, shape in enumerate(betas):
+        for size in sizes:
+            outfit = Outfit(
+                f"s{index}",
+                shape,
+                np.zeros((model.num_joints, 3)),
+                {"t-shirt": size, "pants": size},
+                index,
+            )
+            arrays, _ = dress_sewn(model, outfit)
+            shift = np.array([column * spacing, 0.0, 0.0])
+            for view in ("front", "side"):
+                turn = view == "side"
+                rows[view].append(viz.Layer(_placed(arrays["body"], turn, shift), faces, SKIN))
+                for name, layer in (("pants", "lower"), ("t-shirt", "upper")):
+                    rows[view].append(
+                        viz.Layer(
+                            _placed(arrays[f"raw/{name}/vertices"], turn, shift),
+                            arrays[f"raw/{name}/faces"],
+                            CLOTH[layer],
+                        )
+                    )
+            column += 1
+    images = [viz.render(rows[view], "front", size=1600) for view in ("front", "side")]
+    cropped = []
+    for image in images:
+        pixels = np.asarray(image)
+        used = np.argwhere((pixels != 255).any(axis=2))
+        (top, left), (bottom, right) = used.min(0) - 10, used.max(0) + 10
+        cropped.append(image.crop((left, top, right, bottom)))
+    from PIL import Image
+
+    width = max(image.width for image in cropped)
+    sheet = Image.new("RGB", (width, sum(image.height for image in cropped)), "white")
+    top = 0
+    for image in cropped:
+        sheet.paste(image, (0, top))
+        top += image.height
+    sheet.save(OUT / "sewn_sizes.png")
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     garment_grid()
+    sewn_grid()
 
 
 if __name__ == "__main__":

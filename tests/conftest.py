@@ -42,8 +42,8 @@ def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights files (as `export_weights` writes them) of one-epoch smoke
     runs on the tiny preset of every network the applications use: the
-    regressors, ParserNets for t-shirt, shorts and the body, SizerNets for
-    t-shirt and shorts. Point SIZER_WEIGHTS at the directory to use them."""
+    regressors, ParserNets for t-shirt, pants and the body, SizerNets for
+    t-shirt and pants. Point SIZER_WEIGHTS at the directory to use them."""
     from sizer import body
     from sizer.models.pretrained import export_weights, typical_fits
     from sizer.training import load_config, train
@@ -52,8 +52,8 @@ def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) 
     runs = tmp_path_factory.mktemp("smoke_runs")
     out = tmp_path_factory.mktemp("smoke_weights")
     jobs = [("poseshape", "", "poseshape.pt")]
-    jobs += [("parser", name, f"parser-{name}.pt") for name in ("t-shirt", "shorts", "body")]
-    jobs += [("sizer", name, f"sizer-{name}.pt") for name in ("t-shirt", "shorts")]
+    jobs += [("parser", name, f"parser-{name}.pt") for name in ("t-shirt", "pants", "body")]
+    jobs += [("sizer", name, f"sizer-{name}.pt") for name in ("t-shirt", "pants")]
     model = body.load("default")
     for task, garment_class, file_name in jobs:
         config = load_config(

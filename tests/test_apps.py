@@ -120,7 +120,7 @@ def test_load_pretrained_finds_and_checks(
 ) -> None:
     # Only the smoke weights: what ships changes as classes are trained.
     monkeypatch.setattr(pretrained, "WEIGHTS", tmp_path)
-    assert pretrained_classes("sizer") == ["shorts", "t-shirt"]
+    assert pretrained_classes("sizer") == ["pants", "t-shirt"]
     assert "body" in pretrained_classes("parser")
     net = load_pretrained("sizer", "t-shirt")
     assert isinstance(net, SizerNet)
@@ -147,7 +147,7 @@ def test_parse_command_matches_the_networks(
 ) -> None:
     mesh = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
     out = tmp_path / "parsed"
-    assert main(["parse", str(mesh), "-o", str(out), "--classes", "t-shirt", "shorts"]) == 0
+    assert main(["parse", str(mesh), "-o", str(out), "--classes", "t-shirt", "pants"]) == 0
     registration = io.load_mesh(mesh).vertices
     parser = load_pretrained("parser", "t-shirt")
     with torch.no_grad():
@@ -155,15 +155,15 @@ def test_parse_command_matches_the_networks(
     shirt = io.load_mesh(out / "t-shirt.obj")
     np.testing.assert_allclose(shirt.vertices, expected, atol=1e-5)
     assert (
-        io.load_mesh(out / "shorts.obj").num_vertices
-        == garments.template("shorts", model).num_vertices
+        io.load_mesh(out / "pants.obj").num_vertices
+        == garments.template("pants", model).num_vertices
     )
     assert io.load_mesh(out / "body.obj").num_vertices == model.num_vertices
     params = json.loads((out / "parse.json").read_text())
     assert len(params["betas"]) == model.num_betas
     assert len(params["trans"]) == 3
     assert np.asarray(params["pose"]).shape == (model.num_joints, 3)
-    parsed = parse_mesh(registration, ["t-shirt", "shorts"], model)
+    parsed = parse_mesh(registration, ["t-shirt", "pants"], model)
     np.testing.assert_allclose(parsed.garments["t-shirt"], expected, atol=1e-5)
 
 
@@ -174,11 +174,11 @@ def test_parsing_follows_a_moved_mesh(
     # input moves every output by as much.
     registration = sample["registration"].double().numpy()
     shift = np.array([0.4, -0.3, 0.2])
-    here = parse_mesh(registration, ["t-shirt", "shorts"], model)
-    there = parse_mesh(registration + shift, ["t-shirt", "shorts"], model)
+    here = parse_mesh(registration, ["t-shirt", "pants"], model)
+    there = parse_mesh(registration + shift, ["t-shirt", "pants"], model)
     np.testing.assert_allclose(there.trans - here.trans, shift, atol=1e-4)
     np.testing.assert_allclose(there.betas, here.betas, atol=1e-4)
-    for name in ("t-shirt", "shorts"):
+    for name in ("t-shirt", "pants"):
         np.testing.assert_allclose(there.garments[name], here.garments[name] + shift, atol=1e-4)
     np.testing.assert_allclose(there.body, here.body + shift, atol=1e-4)
     moved = resize_garment(
@@ -215,9 +215,9 @@ def test_resize_commands(
 
     clothed = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
     tandem = tmp_path / "tandem"
-    tandem_args = ["resize-mesh", str(clothed), "--classes", "t-shirt", "shorts"]
+    tandem_args = ["resize-mesh", str(clothed), "--classes", "t-shirt", "pants"]
     assert main([*tandem_args, "--to", "L", "-o", str(tandem)]) == 0
-    for name in ("body", "t-shirt", "t-shirt-L", "shorts", "shorts-L"):
+    for name in ("body", "t-shirt", "t-shirt-L", "pants", "pants-L"):
         assert (tandem / f"{name}.obj").is_file()
 
 
@@ -253,7 +253,7 @@ def test_recommend_command(
     assert lines[0].split(": ")[1] in SIZES
     assert [line.strip().split(":")[0] for line in lines[1:5]] == list(SIZES)
     clothed = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
-    args = ["recommend", "--class", "t-shirt", "--mesh", str(clothed), "--also", "shorts"]
+    args = ["recommend", "--class", "t-shirt", "--mesh", str(clothed), "--also", "pants"]
     assert main([*args, "--fit", "loose"]) == 0
     assert "loose fit" in capsys.readouterr().out
 
@@ -303,7 +303,7 @@ def test_bad_input_is_one_line(
 def test_demo_writes_everything(weights: Path, tmp_path: Path) -> None:
     from sizer.apps.demo import run_demo
 
-    result = run_demo(tmp_path / "demo", outfit=("t-shirt", "shorts"), sizes=("M", "L"))
+    result = run_demo(tmp_path / "demo", outfit=("t-shirt", "pants"), sizes=("M", "L"))
     for name in (
         "summary.md",
         "viewer.html",
@@ -313,15 +313,15 @@ def test_demo_writes_everything(weights: Path, tmp_path: Path) -> None:
         "resized-L.png",
         "sizes.png",
         "heatmap-t-shirt.png",
-        "parse-error-shorts.png",
+        "parse-error-pants.png",
         "meshes/t-shirt-L.obj",
-        "meshes/shorts-M-draped.obj",
+        "meshes/pants-M-draped.obj",
         "meshes/body.obj",
     ):
         assert (result.out / name).is_file(), name
     summary = (result.out / "summary.md").read_text()
     assert "| t-shirt | L |" in summary
-    assert "**shorts:" in summary
+    assert "**pants:" in summary
     viewer = (result.out / "viewer.html").read_text()
     assert "http://" not in viewer
     assert "https://" not in viewer

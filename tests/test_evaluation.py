@@ -23,7 +23,7 @@ def test_resizing_table(tiny_dataset: Path) -> None:
         row.garment_class: row
         for row in resizing_table(tiny_dataset, model, sizer_nets={"t-shirt": net})
     }
-    assert sorted(rows) == ["shorts", "t-shirt"]
+    assert sorted(rows) == ["pants", "t-shirt"]
     # Independent reference: every (other size -> held-out size) pair.
     dataset = SizerDataset(tiny_dataset)
     by_subject: dict[str, dict[str, tuple[np.ndarray, str]]] = defaultdict(dict)
@@ -48,9 +48,9 @@ def test_resizing_table(tiny_dataset: Path) -> None:
     assert shirt.scores["error margin"][0] == pytest.approx(np.mean(margins), rel=1e-6)
     assert shirt.scores["average"][0] == pytest.approx(np.mean(averages), rel=1e-6)
     assert shirt.scores["SizerNet"][0] == pytest.approx(shirt.scores["error margin"][0], abs=0.01)
-    assert "SizerNet" not in rows["shorts"].scores
+    assert "SizerNet" not in rows["pants"].scores
     table = resizing_markdown(list(rows.values()))
-    assert table.splitlines()[2].startswith("| shorts |")
+    assert table.splitlines()[2].startswith("| pants |")
     assert "–" in table.splitlines()[2]
 
 

@@ -23,23 +23,11 @@ def measure_output(model: body.BodyModel, out: body.BodyOutput, index: int = 0) 
     )
 
 
-def hull_perimeter_reference(points: np.ndarray) -> float:
-    """Gift wrapping, independent of the monotone chain under test."""
-    points = np.unique(points, axis=0)
-    start = int(np.argmin(points[:, 0]))
-    hull, current = [start], start
-    while True:
-        candidate = (current + 1) % len(points)
-        for i in range(len(points)):
-            a, b = points[candidate] - points[current], points[i] - points[current]
-            if a[0] * b[1] - a[1] * b[0] < 0:
-                candidate = i
-        current = candidate
-        if current == start:
-            break
-        hull.append(current)
-    ring = points[hull]
-    return float(np.linalg.norm(ring - np.roll(ring, -1, axis=0), axis=1).sum())
+def hull_perimeter(points: np.ndarray) -> float:
+    """Convex-hull perimeter by Qhull (scipy), independent of sizer.geometry."""
+    from scipy.spatial import ConvexHull
+
+    return float(ConvexHull(points).area)  # in 2-D, "area" is the perimeter
 
 
 def test_default_body_torso_girths_match_a_reference(model: body.BodyModel) -> None:
@@ -61,7 +49,7 @@ def test_default_body_torso_girths_match_a_reference(model: body.BodyModel) -> N
                 if (hp >= 0) != (hq >= 0):
                     crossings.append(p + hp / (hp - hq) * (q - p))
         planar = np.array(crossings)[:, :2]  # up is z to 0.3 %: drop it
-        assert getattr(result, name) == pytest.approx(hull_perimeter_reference(planar) * 100, 2e-3)
+        assert getattr(result, name) == pytest.approx(hull_perimeter(planar) * 100, 2e-3)
     assert result.height == pytest.approx(np.ptp(vertices @ up) * 100, 1e-6)
     # The body model's rest shape: a woman of average build (cm).
     assert 160 < result.height < 180

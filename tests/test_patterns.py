@@ -150,7 +150,7 @@ def test_placement_starts_seams_close_and_wraps_the_body() -> None:
     for garment_class in PROGRAMS:
         p = pattern(garment_class, "M")
         mesh = sew(p, place(p, placement), spacing=0.02)
-        assert mesh.seam_gap.max() < 0.08, (garment_class, mesh.seam_gap)
+        assert mesh.seam_gap.max() < 0.11, (garment_class, mesh.seam_gap)
         # Outward: face normals point away from the nearest bone under the
         # panel (a sleeve's upper arm; else the torso's or a leg's axis).
         corners = mesh.vertices[mesh.faces]

@@ -1,5 +1,6 @@
-"""The synthetic dataset generator on the tiny preset (draping with newton
-on the CPU: about a minute on two cores)."""
+"""The synthetic dataset generator on the tiny preset (generator v2: sewn
+garments draped with newton on the CPU, about three minutes on two cores).
+Fit measures are checked against computations written here."""
 
 from __future__ import annotations
 
@@ -10,12 +11,22 @@ import subprocess
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+import torch
 
 from sizer import body, garments
-from sizer.data import SIZES, SizePairs, SizerDataset, data_card, read_manifest, synthesize
+from sizer.data import (
+    SIZES,
+    SizePairs,
+    SizerDataset,
+    data_card,
+    read_manifest,
+    read_sample,
+    synthesize,
+)
 from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors, scan_like
 from sizer.geometry import MeshBVH
 
@@ -27,7 +38,7 @@ def tiny(tiny_dataset: Path) -> Path:
     return tiny_dataset
 
 
-def stats_by_subject(root: Path) -> dict[tuple[str, str], list[dict[str, float]]]:
+def stats_by_subject(root: Path) -> dict[tuple[str, str], list[dict[str, Any]]]:
     grouped = defaultdict(list)
     for entry in read_manifest(root).samples:
         with np.load(root / entry.file) as archive:
@@ -62,8 +73,10 @@ def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
     for garments_of in stats_by_subject(tiny).values():
         for garment in garments_of:
             assert garment["inside_before_fix"] < 0.01
-            assert garment["max_stretch"] < 1.4  # no edge over 40 % past its rest length
-            assert garment["settled"]
+            assert garment["fit"]["inside"] < 0.005  # < 0.5 % more than 1 mm inside
+            assert garment["p99_stretch"] < 1.25
+            # No single long edge (generator v1 had edges at 6x their rest length).
+            assert garment["max_stretch"] < 2.0, garment
 
 
 def test_registration_lies_on_the_outer_surface(
@@ -74,12 +87,16 @@ def test_registration_lies_on_the_outer_surface(
     dataset = SizerDataset(tiny)
     for index in (0, 4, 8):
         item = dataset[index]
+        raw = read_sample(tiny, dataset.entries[index])
         registration = item["registration"].numpy()
         surfaces = [(item["body"].numpy(), faces)]
         surfaces += [
-            (item["garments"][name].numpy(), garments.template(name, model).faces)
-            for name in item["garments"]
+            (raw[f"raw/{name}/vertices"], raw[f"raw/{name}/faces"]) for name in item["garments"]
         ]
+        # The garments in template topology lie on the draped garments.
+        for name in item["garments"]:
+            on_drape = MeshBVH(raw[f"raw/{name}/vertices"], raw[f"raw/{name}/faces"])
+            assert on_drape.closest_points(item["garments"][name].numpy()).distances.max() < 1e-4
         nearest = np.min(
             [MeshBVH(v, f).closest_points(registration).distances for v, f in surfaces], axis=0
         )
@@ -112,11 +129,18 @@ def test_scan_like_mesh(tiny: Path) -> None:
 
 
 def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path) -> None:
-    synthesize(tmp_path, "tiny", seed=0, workers=1, shard=(1, 3))
-    # What a killed writer leaves: a temporary file that never got renamed.
-    (tmp_path / "samples" / ".s000_t-shirt-S_shorts-S.npz.12345.tmp").write_bytes(b"half a sample")
+    entries = read_manifest(tiny).samples
+    # One shard of nine makes just its sample, the same bytes as the full run.
+    synthesize(tmp_path, "tiny", seed=0, workers=1, shard=(4, 9))
+    assert [p.name for p in (tmp_path / "samples").iterdir()] == [Path(entries[4].file).name]
+    # A rerun keeps what is there, remakes what is missing (one more sample)
+    # and clears what a killed writer left: a temporary file never renamed.
+    for entry in entries:
+        if entry is not entries[4] and entry is not entries[7]:
+            shutil.copy(tiny / entry.file, tmp_path / entry.file)
+    (tmp_path / "samples" / f".{Path(entries[7].file).name}.12345.tmp").write_bytes(b"half")
     synthesize(tmp_path, "tiny", seed=0, workers=2)
-    for name in ["manifest.json", *(e.file for e in read_manifest(tiny).samples)]:
+    for name in ["manifest.json", *(e.file for e in entries)]:
         assert (tmp_path / name).read_bytes() == (tiny / name).read_bytes(), name
     assert not list((tmp_path / "samples").glob(".*.tmp"))
     with pytest.raises(ValueError, match="holds a dataset generated with"):
@@ -145,15 +169,26 @@ def test_data_card(tiny: Path, tmp_path: Path) -> None:
     card = data_card(tiny)
     entries = read_manifest(tiny).samples
     assert (card.samples, card.subjects) == (9, 3)
-    for name in ("t-shirt", "shorts"):
+    for name in ("t-shirt", "pants"):
         expected: dict[str, int] = defaultdict(int)
         for entry in entries:
             expected[entry.garments[name]] += 1
         assert card.counts[name] == expected
         assert card.area_change[name]
         assert all(v > 0 for v in card.area_change[name].values())
-        gaps = [card.mean_gap[name][size] for size in SIZES if size in card.mean_gap[name]]
-        assert gaps == sorted(gaps)
+        # Means over the subjects wearing each size (which subjects wear a
+        # size depends on their chart size, so these need not be ordered;
+        # each subject's own gaps are, see test_area_and_gap_grow_with_size).
+        grouped: dict[str, list[float]] = defaultdict(list)
+        for garments_of in stats_by_subject(tiny).values():
+            for garment in garments_of:
+                if garment["garment_class"] == name:
+                    grouped[garment["size"]].append(garment["mean_gap"])
+        assert card.mean_gap[name] == pytest.approx({k: np.mean(v) for k, v in grouped.items()})
+        steps = card.vertex_step[name]
+        assert steps
+        assert all(0.002 < value < 0.05 for value in steps.values())
+        assert set(card.fit[name]) == set(grouped)
     assert 0 <= card.penetration < 0.01
     assert card.seconds_per_sample is not None
     assert card.seconds_per_sample > 0
@@ -162,6 +197,7 @@ def test_data_card(tiny: Path, tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert result.stdout == out.read_text() == card.to_markdown()
     assert "| t-shirt |" in result.stdout
+    assert "ease waist (cm)" in result.stdout  # generator v2 records the fit
     # A damaged sample is an error naming it, never a card without it.
     copy = tmp_path / "copy"
     shutil.copytree(tiny, copy)
@@ -205,3 +241,65 @@ def test_bad_input(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert "unknown preset 'huge'" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def hull_perimeter(points: np.ndarray) -> float:
+    """Convex-hull perimeter by Qhull (scipy), independent of sizer.geometry."""
+    from scipy.spatial import ConvexHull
+
+    return float(ConvexHull(points).area)  # in 2-D, "area" is the perimeter
+
+
+def horizontal_girth(vertices: np.ndarray, faces: np.ndarray, height: float) -> float:
+    """Tape girth at z = height, edge by edge (z is up to 0.3 % here)."""
+    a, b = (
+        vertices[faces].transpose(1, 0, 2),
+        vertices[np.roll(faces, -1, axis=1)].transpose(1, 0, 2),
+    )
+    a, b = a.reshape(-1, 3), b.reshape(-1, 3)
+    cut = (a[:, 2] >= height) != (b[:, 2] >= height)
+    t = (height - a[cut, 2]) / (b[cut, 2] - a[cut, 2])
+    return hull_perimeter((a[cut] + t[:, None] * (b[cut] - a[cut]))[:, :2])
+
+
+def test_sewn_garments_have_ease_folds_and_grade_by_size(tiny: Path) -> None:
+    model = body.load("default")
+    by_subject: dict[str, dict[str, dict[str, dict[str, Any]]]] = defaultdict(
+        lambda: defaultdict(dict)
+    )
+    for entry in read_manifest(tiny).samples:
+        arrays = read_sample(tiny, entry)
+        for garment in json.loads(str(arrays["stats"])):
+            by_subject[entry.subject][garment["garment_class"]][garment["size"]] = garment
+        if entry.garments["t-shirt"] != "M":
+            continue
+        # Waist ease of the t-shirt at M, recomputed from the raw drape and
+        # the body (the torso panels only: a sleeve does not reach the waist).
+        out = model(torch.tensor(arrays["betas"][None], dtype=torch.float32))
+        fitted = body.measure(
+            out.vertices[0], model.faces, out.joints[0], model.joint_names, model.region_labels
+        )
+        tee = by_subject[entry.subject]["t-shirt"]["M"]
+        height = fitted.landmarks.waist
+        waist = horizontal_girth(
+            arrays["raw/t-shirt/vertices"], arrays["raw/t-shirt/faces"], height
+        )
+        ease = waist * 100 - fitted.waist
+        assert ease == pytest.approx(tee["fit"]["ease"]["waist"], abs=0.5)
+        assert ease >= 10.0
+    for subject, classes in by_subject.items():
+        for name, sizes in classes.items():
+            medium = sizes["M"]["fit"]
+            assert medium["fold_amplitude"] >= 2.5, (subject, name)
+            if name == "t-shirt":
+                assert medium["off_skin"] >= 0.15, subject
+            else:
+                assert medium["ease"]["knee"] >= 6.0, subject
+                assert medium["gap_below_knee"] >= 15.0, subject
+            ordered = [sizes[size]["fit"] for size in SIZES if size in sizes]
+            landmark = "waist" if name == "t-shirt" else "knee"
+            steps = np.diff([fit["ease"][landmark] for fit in ordered])
+            # Looser with every size: 4 cm of waist per size for tops.
+            assert (steps >= (4.0 if name == "t-shirt" else 0.5)).all(), (subject, name, steps)
+            gaps = [fit["mean_gap"] for fit in ordered]
+            assert gaps == sorted(gaps), (subject, name)

@@ -26,7 +26,7 @@ ROOT = Path(__file__).parents[1]
     ("task", "garment_class"),
     [
         ("parser", "t-shirt"),
-        ("parser", "shorts"),
+        ("parser", "pants"),
         ("parser", "body"),
         ("sizer", "t-shirt"),
         ("poseshape", ""),
@@ -215,9 +215,9 @@ def test_a_checkpoint_from_another_model_is_refused(tiny_dataset: Path, tmp_path
     train(load_config(preset_path("parser-smoke"), garment_class="t-shirt", **base))
     with pytest.raises(
         ValueError,
-        match="checkpoint is for garment_class 't-shirt', but this run's garment_class is 'shorts'",
+        match="checkpoint is for garment_class 't-shirt', but this run's garment_class is 'pants'",
     ):
-        train(load_config(preset_path("parser-smoke"), garment_class="shorts", **base), resume=True)
+        train(load_config(preset_path("parser-smoke"), garment_class="pants", **base), resume=True)
     with pytest.raises(ValueError, match="checkpoint is for model"):
         train(
             load_config(

@@ -39,7 +39,9 @@ def _shard(text: str) -> tuple[int, int]:
 def _synth(args: argparse.Namespace) -> int:
     from sizer.data import synthesize
 
-    manifest = synthesize(args.out, args.preset, args.seed, args.workers, args.shard)
+    manifest = synthesize(
+        args.out, args.preset, args.seed, args.workers, args.shard, device=args.device
+    )
     print(f"{len(manifest.samples)} samples in {args.out / 'manifest.json'}")
     return 0
 
@@ -174,9 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     synth = data_commands.add_parser(
         "synth",
         help="drape a synthetic SIZER-style dataset (needs the sim extra)",
-        description="Drape graded garments on sampled subjects with newton's cloth solver and "
-        "write samples and a manifest to OUT. Deterministic from --seed; reruns resume; "
-        "--shard i/n splits the work between runs.",
+        description="Sew garments from their size tables' patterns (generator v2; the full "
+        "preset is still v1's graded body cuts), drape them on sampled subjects with newton's "
+        "cloth solver and write samples and a manifest to OUT. Deterministic from --seed; "
+        "reruns resume; --shard i/n splits the work between runs.",
     )
     synth.add_argument("--preset", default="tiny", help="tiny (minutes) or full (hours)")
     synth.add_argument("--out", type=Path, required=True, help="dataset directory")
@@ -184,6 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     synth.add_argument(
         "--shard", type=_shard, default=(0, 1), help="make shard i of n (default 0/1)"
+    )
+    synth.add_argument(
+        "--device",
+        default="cpu",
+        help="simulation device: cpu (default) or a CUDA device (cuda, cuda:0); generator v2",
     )
     synth.set_defaults(run=_synth)
     card = data_commands.add_parser(

@@ -38,6 +38,14 @@ class DataCard:
     unsettled: draped garments that hit the frame limit before settling.
     seconds_per_sample: median wall time per sample (one worker process)
         from `timings.jsonl`, None where it is missing.
+    vertex_step: class -> (size, next size) -> mean per-vertex distance
+        between the two sizes' garments (template topology, m).
+    fit: class -> size -> mean of each fit measure the generator recorded
+        (generator v2, `sizer.fit`): "ease_<landmark>" (cm), "off_skin"
+        (share of vertices > 20 mm off the skin), "fold_amplitude" (mm),
+        "gap_below_knee" (mm), "inside" (share > 1 mm inside); empty for v1.
+    registration_error: class -> mean distances (m) template -> drape and
+        drape -> registered template (generator v2).
     """
 
     root: str
@@ -54,6 +62,9 @@ class DataCard:
     p99_stretch: float
     unsettled: int
     seconds_per_sample: float | None
+    vertex_step: dict[str, dict[tuple[str, str], float]]
+    fit: dict[str, dict[str, dict[str, float]]]
+    registration_error: dict[str, tuple[float, float]]
 
     def to_markdown(self) -> str:
         """The card as Markdown tables."""
@@ -96,7 +107,51 @@ class DataCard:
             f"- Garments that did not settle within the frame limit: {self.unsettled}.",
             f"- Generation time: {seconds} per sample (median, one worker process).",
         ]
+        steps = [
+            f"{name} "
+            + ", ".join(f"{a}→{b} {1000 * v:.1f} mm" for (a, b), v in sorted(by_step.items()))
+            for name, by_step in sorted(self.vertex_step.items())
+            if by_step
+        ]
+        if steps:
+            lines.append("- Mean per-vertex change per size step: " + "; ".join(steps) + ".")
+        if any(self.fit.values()):
+            lines += ["", *self._fit_table()]
         return "\n".join(lines) + "\n"
+
+    def _fit_table(self) -> list[str]:
+        columns = ("ease_chest", "ease_waist", "ease_hip", "ease_knee")
+        lines = [
+            "| class | size | "
+            + " | ".join(f"ease {c.removeprefix('ease_')} (cm)" for c in columns)
+            + " | > 20 mm off skin | folds (mm) | gap below knee (mm) | > 1 mm inside |"
+            + " registration (mm) |",
+            "|---|---|" + "---:|" * (len(columns) + 5),
+        ]
+        for name in sorted(self.fit):
+            error = self.registration_error.get(name)
+            registration = (
+                f"{1000 * error[0]:.1f} / {1000 * error[1]:.1f}" if error is not None else "–"
+            )
+            for size in SIZES:
+                if size not in self.fit[name]:
+                    continue
+                values = self.fit[name][size]
+                cells = [_cell(values, c) for c in columns]
+                cells += [
+                    f"{_cell(values, 'off_skin', 100)} %",
+                    _cell(values, "fold_amplitude"),
+                    _cell(values, "gap_below_knee"),
+                    f"{_cell(values, 'inside', 100, 2)} %",
+                    registration,
+                ]
+                lines.append(f"| {name} | {size} | " + " | ".join(cells) + " |")
+        lines += [
+            "",
+            "Ease: garment minus body tape girth at the body's landmark; registration: "
+            "template to drape / drape to the registered template.",
+        ]
+        return lines
 
 
 def data_card(root: str | os.PathLike[str]) -> DataCard:
@@ -111,6 +166,10 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
     inside = vertices = with_penetration = garments = unsettled = 0
     max_stretch = 0.0
     p99_stretch: list[float] = []
+    # (subject, outfit without sizes, class) -> size -> garment vertices
+    shapes: dict[tuple[str, tuple[str, ...], str], dict[str, np.ndarray]] = defaultdict(dict)
+    fits: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
+    registration: dict[str, list[tuple[float, float]]] = defaultdict(list)
     for entry in manifest.samples:
         arrays = read_sample(root, entry)
         if "stats" not in arrays:
@@ -121,8 +180,15 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             counts[name][size] += 1
             gaps[name][size].append(stats["mean_gap"])
             areas[(entry.subject, outfit, name)][size] = stats["area"]
+            shapes[(entry.subject, outfit, name)][size] = arrays[f"garment/{name}"]
             inside += stats["fixed"]
-            vertices += len(arrays[f"garment/{name}"])
+            # v2 repairs the raw drape, v1 the garment in template topology.
+            vertices += stats.get("drape_vertices", len(arrays[f"garment/{name}"]))
+            if "fit" in stats:
+                fits[name][size].append(_flat_fit(stats["fit"]))
+                registration[name].append(
+                    (stats["registration_to_drape"], stats["drape_to_registration"])
+                )
             with_penetration += stats["fixed"] > 0
             garments += 1
             unsettled += not stats["settled"]
@@ -133,6 +199,12 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
         for step in STEPS:
             if all(size in by_size for size in step):
                 changes[name][step].append(by_size[step[1]] / by_size[step[0]] - 1.0)
+    moves: dict[str, dict[tuple[str, str], list[float]]] = defaultdict(lambda: defaultdict(list))
+    for (_, _, name), by_size_shape in shapes.items():
+        for a, b in STEPS:
+            if a in by_size_shape and b in by_size_shape:
+                step = np.linalg.norm(by_size_shape[b] - by_size_shape[a], axis=1).mean()
+                moves[name][(a, b)].append(float(step))
     seconds = []
     timings = root / "timings.jsonl"
     if timings.is_file():
@@ -169,4 +241,43 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
         p99_stretch=statistics.median(p99_stretch) if p99_stretch else 0.0,
         unsettled=unsettled,
         seconds_per_sample=statistics.median(seconds) if seconds else None,
+        vertex_step={
+            name: {step: float(np.mean(values)) for step, values in by_step.items()}
+            for name, by_step in moves.items()
+        },
+        fit={
+            name: {size: _mean_fit(values) for size, values in by_size.items()}
+            for name, by_size in fits.items()
+        },
+        registration_error={
+            name: (
+                float(np.mean([a for a, _ in values])),
+                float(np.mean([b for _, b in values])),
+            )
+            for name, values in registration.items()
+        },
     )
+
+
+def _cell(values: dict[str, float], key: str, scale: float = 1.0, digits: int = 1) -> str:
+    value = values.get(key)
+    if value is None or not np.isfinite(value):
+        return "–"
+    return f"{scale * value:.{digits}f}"
+
+
+def _flat_fit(fit: dict[str, object]) -> dict[str, float]:
+    """`sizer.fit.Fit.as_dict()` flattened: ease per landmark as ease_<name>."""
+    flat = {f"ease_{k}": float(v) for k, v in dict(fit["ease"]).items()}  # type: ignore[call-overload]
+    flat |= {k: float(v) for k, v in fit.items() if k != "ease"}  # type: ignore[arg-type]
+    return flat
+
+
+def _mean_fit(values: list[dict[str, float]]) -> dict[str, float]:
+    keys = sorted({key for value in values for key in value})
+    return {
+        key: float(np.nanmean([v.get(key, np.nan) for v in values]))
+        if any(np.isfinite(v.get(key, np.nan)) for v in values)
+        else float("nan")
+        for key in keys
+    }

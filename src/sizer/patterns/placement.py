@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from sizer.body.data import REGIONS
 from sizer.body.measurements import BodyMeasurements, measure
-from sizer.geometry.sections import plane_section
+from sizer.geometry.sections import girth, plane_section
 from sizer.patterns.panel import Panel, Pattern
 
 __all__ = ["BodyPlacement", "Placement", "place"]
@@ -38,6 +38,16 @@ Placement = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 SHOULDER_FOLD = 0.04  # m: radius of a top's fold over the shoulders
 CLEARANCE = 0.015  # m: how far above the shoulders a top's seams start
 CROTCH_DROP = 0.02  # m: trousers' crotch seam starts this far below the body's
+# A mould is at least this much longer round than the body under it: a
+# garment smaller than its wearer starts stretched round them, not inside.
+INFLATE = 1.06
+# A top's moulds follow the body (times INFLATE) even where the garment is
+# larger, gathering its girth by down to this factor: started round a
+# loose mould, a large tee's top had to fold in over a wide ledge above
+# the shoulders and kept a horizontal crease across the chest; gathered,
+# its excess girth falls into vertical folds as cloth hangs from the
+# shoulders.
+GATHER = 0.8
 _ARC_TABLE = 2048
 
 
@@ -92,6 +102,44 @@ class BodyPlacement:
         mask = np.isin(self.region_labels[self.faces], wanted).all(axis=1)
         return plane_section(self.vertices, self.faces, height * self.up, self.up, mask)
 
+    def faces_in(self, regions: tuple[str, ...], side: str | None = None) -> NDArray[np.bool_]:
+        """(F,) faces all of whose corners are in `regions` (and whose
+        centroid is on the wearer's `side`, "left" or "right", if given)."""
+        wanted = [REGIONS.index(name) for name in regions]
+        mask: NDArray[np.bool_] = np.asarray(
+            np.isin(self.region_labels[self.faces], wanted).all(axis=1)
+        )
+        if side is not None:
+            across = (self.vertices[self.faces].mean(axis=1) - self.joints["pelvis"]) @ self.right
+            mask &= across > 0 if side == "right" else across < 0
+        return mask
+
+    def horizontal_girths(
+        self, heights: NDArray[np.float64], regions: tuple[str, ...]
+    ) -> NDArray[np.float64]:
+        """Tape girths (m) of horizontal sections at `heights` through `regions`."""
+        mask = self.faces_in(regions)
+        return np.array(
+            [
+                girth(self.vertices, self.faces, h * self.up, self.up, face_mask=mask)
+                for h in heights
+            ]
+        )
+
+    def limb_girths(
+        self, start: str, end: str, fractions: NDArray[np.float64], regions: tuple[str, ...]
+    ) -> NDArray[np.float64]:
+        """Tape girths (m) across the bone from joint `start` to `end` (named
+        with their side, e.g. "left_hip") at `fractions` along it."""
+        a, b = self.joints[start], self.joints[end]
+        mask = self.faces_in(regions, side=start.split("_")[0])
+        return np.array(
+            [
+                girth(self.vertices, self.faces, a + f * (b - a), b - a, 0.15, mask)
+                for f in fractions
+            ]
+        )
+
 
 class _Ellipse:
     """Arc-length parametrised ellipse of a fixed aspect (depth / width):
@@ -143,27 +191,32 @@ def _t_shirt(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
     aspect, centre = _aspect_and_centre(body, lm.chest, ("torso",))
     ellipse = _Ellipse(aspect * 1.1)  # a little rounder than the body: clears the bust
     underarm_y = m["length"] - m["armhole_depth"]
-    seam_x = 0.5 * (m["neck_width"] + m["shoulder"]) / 2  # middle of the shoulder seam
+    chest_stretch = max(GATHER, INFLATE * body.measurements.chest / 100 / m["chest"])
+    chest = m["chest"] * chest_stretch
+    seam_x = 0.5 * (m["neck_width"] + m["shoulder"]) / 2 * chest_stretch  # mid shoulder seam
     seam_y = m["length"] - 0.5 * m["shoulder_drop"]
-    _, seam_depth = ellipse.point(np.array([seam_x]), np.array([m["chest"]]))
+    seam_lateral, seam_depth = ellipse.point(np.array([seam_x]), np.array([chest]))
     # Where the body's shoulder is under the middle of the shoulder seam.
     lateral = (body.vertices - centre) @ right
-    near = (
-        np.abs(np.abs(lateral) - ellipse.point(np.array([seam_x]), np.array([m["chest"]]))[0][0])
-        < 0.015
-    )
+    near = np.abs(np.abs(lateral) - seam_lateral[0]) < 0.015
     near &= np.abs((body.vertices - centre) @ forward) < 0.08
     shoulder_top = float((body.vertices[near] @ up).max()) if near.any() else lm.chest + 0.15
     top = shoulder_top + CLEARANCE
     hinge_y = seam_y - np.pi / 2 * SHOULDER_FOLD - (float(seam_depth[0]) - SHOULDER_FOLD)
+    hinge_height = top - SHOULDER_FOLD
+    profile_heights = np.linspace(lm.crotch, lm.chest, 16)
+    profile = body.horizontal_girths(profile_heights, ("torso", "hips"))
 
     def torso(panel: Panel, facing: float, plus_x: NDArray[np.float64]) -> Placement:
         def placement(points: NDArray[np.float64]) -> NDArray[np.float64]:
             x, y = points[:, 0], points[:, 1]
+            height = top - SHOULDER_FOLD - (hinge_y - y)
             _, half = _extent(panel, np.minimum(y, underarm_y))
             perimeter = np.where(y < underarm_y, 4 * half, m["chest"])
-            lateral, depth = ellipse.point(np.abs(x), perimeter)
-            height = top - SHOULDER_FOLD - (hinge_y - y)
+            under = np.interp(np.minimum(height, hinge_height), profile_heights, profile)
+            stretch = np.maximum(INFLATE * under / perimeter, GATHER)
+            stretch = np.where(y < underarm_y, stretch, chest_stretch)
+            lateral, depth = ellipse.point(np.abs(x) * stretch, perimeter * stretch)
             s = y - hinge_y
             arc = np.pi / 2 * SHOULDER_FOLD
             bend = np.clip(s / SHOULDER_FOLD, 0.0, np.pi / 2)
@@ -187,18 +240,15 @@ def _t_shirt(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
         "front": torso(pattern.panels["front"], 1.0, -right),
         "back": torso(pattern.panels["back"], -1.0, right),
     }
-    radius = m["biceps"] / (2 * np.pi)
-    shoulder_y = m["length"] - m["shoulder_drop"]
+    arm_stretch = max(GATHER, INFLATE * body.measurements.upper_arm / 100 / m["biceps"])
     for side in ("left", "right"):
         joint, elbow = body.joints[f"{side}_shoulder"], body.joints[f"{side}_elbow"]
         axis = (elbow - joint) / np.linalg.norm(elbow - joint)
         top_dir = up - (up @ axis) * axis
         top_dir /= np.linalg.norm(top_dir)
-        # The top of the cap starts at the front's shoulder point; the
-        # front's +x side is the wearer's left.
-        sign = 1.0 if side == "left" else -1.0
-        point = np.array([[sign * m["shoulder"] / 2, shoulder_y]])
-        shoulder = placements["front"](point)[0] - radius * top_dir
+        # The top of the cap at the shoulder joint: placed at the torso's
+        # shoulder point instead, the sleeve started tangled with the torso.
+        shoulder = joint
         # The +x half of the left sleeve faces backwards, of the right one forwards.
         toward = -forward if side == "left" else forward
         around = toward - (toward @ axis) * axis - (toward @ top_dir) * top_dir
@@ -223,6 +273,7 @@ def _t_shirt(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
             ring = np.maximum(half / np.pi, 1e-3)  # radius: girth 2 half over 2 pi
             angle = points[:, 0] / ring
             along = length - points[:, 1]
+            ring = ring * arm_stretch
             return (
                 shoulder
                 + along[:, None] * axis
@@ -245,6 +296,13 @@ def _pants(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
     hip_y = top_y - 0.65 * rise
     knee_y = 0.45 * inseam
     crotch = lm.crotch - CROTCH_DROP
+    pelvis_heights = np.linspace(lm.crotch, crotch + rise + 0.02, 12)
+    pelvis_profile = body.horizontal_girths(pelvis_heights, ("torso", "hips", "thigh"))
+    fractions = np.linspace(0.1, 1.0, 10)
+    leg_profiles = {
+        side: body.limb_girths(f"{side}_hip", f"{side}_ankle", fractions, ("hips", "thigh", "shin"))
+        for side in ("left", "right")
+    }
 
     def leg_girth(y: NDArray[np.float64]) -> NDArray[np.float64]:
         girth: NDArray[np.float64] = np.interp(
@@ -271,7 +329,8 @@ def _pants(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
             # back to the outer side (nu 1).
             t = (hip @ up - height) / (hip @ up - ankle @ up)
             leg_centre = hip + t[:, None] * (ankle - hip)
-            radius = leg_girth(y) / (2 * np.pi)
+            under = np.interp(t, fractions, leg_profiles[side])
+            radius = np.maximum(leg_girth(y), INFLATE * under) / (2 * np.pi)
             theta = np.pi * (1.0 - nu)
             leg = (
                 leg_centre
@@ -281,6 +340,9 @@ def _pants(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
             leg += (height - leg @ up)[:, None] * up
             # Round the pelvis: a quarter of the ellipse, centre to side.
             perimeter = np.interp(y, [hip_y, top_y], [m["hip"], m["waist"]])
+            perimeter = np.maximum(
+                perimeter, INFLATE * np.interp(height, pelvis_heights, pelvis_profile)
+            )
             quarter = nu * perimeter / 4
             lateral, depth = ellipse.point(quarter, perimeter)
             pelvis = (

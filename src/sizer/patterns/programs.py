@@ -8,12 +8,21 @@ are on; the `left`/`right` of a panel's edges are the wearer's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from sizer.patterns.panel import Edge, Panel, Pattern, Seam
 from sizer.patterns.sizes import garment_measurements
 
-__all__ = ["PROGRAMS", "pants", "pattern", "t_shirt"]
+__all__ = ["LEG_LENGTHS", "PROGRAMS", "leg_length_for", "pants", "pattern", "t_shirt"]
+
+# Trousers come in leg lengths as well as sizes (inseam change, m), as
+# shops sell them (W32/L30): a shopper picks the one nearest their inseam.
+LEG_LENGTHS = {"short": -0.05, "regular": 0.0, "long": 0.05}
+# The hem of a well-chosen length ends this far above the body's inseam
+# end (the sole): at the ankle, not on the foot.
+HEM_ABOVE_SOLE = 0.06
 
 
 def _torso_panel(name: str, m: dict[str, float], neck_drop: float, plus_x: str) -> Panel:
@@ -157,10 +166,22 @@ def _leg_panel(m: dict[str, float], front: bool) -> Panel:
     )
 
 
-def pants(size: str) -> Pattern:
+def leg_length_for(inseam_cm: float, size: str = "M") -> str:
+    """The leg length whose hem ends nearest the ankle of a body with this
+    inseam (cm; `sizer.body.measure`)."""
+    regular = garment_measurements("pants", size)["inseam"]
+    wanted = inseam_cm / 100 - HEM_ABOVE_SOLE
+    return min(LEG_LENGTHS, key=lambda name: abs(regular + LEG_LENGTHS[name] - wanted))
+
+
+def pants(size: str, leg: str = "regular") -> Pattern:
     """Straight-leg trousers: a front and a back per leg (4 panels, 6
-    seams: centre front, centre back, two side seams, two inseams)."""
+    seams: centre front, centre back, two side seams, two inseams), in a
+    leg length of `LEG_LENGTHS`."""
+    if leg not in LEG_LENGTHS:
+        raise ValueError(f"leg: expected one of {list(LEG_LENGTHS)}, got {leg!r}")
     m = garment_measurements("pants", size)
+    m["inseam"] += LEG_LENGTHS[leg]
     front, back = _leg_panel(m, front=True), _leg_panel(m, front=False)
     panels = {
         "front_left": front.renamed("front_left"),
@@ -179,11 +200,12 @@ def pants(size: str) -> Pattern:
     return Pattern("pants", panels, seams, meta=m)
 
 
-PROGRAMS = {"t-shirt": t_shirt, "pants": pants}
+PROGRAMS: dict[str, Callable[..., Pattern]] = {"t-shirt": t_shirt, "pants": pants}
 
 
-def pattern(garment_class: str, size: str) -> Pattern:
-    """The pattern of `garment_class` in letter size `size`."""
+def pattern(garment_class: str, size: str, **design: str) -> Pattern:
+    """The pattern of `garment_class` in letter size `size`, with the
+    program's design options (`pants(..., leg="short")`)."""
     if garment_class not in PROGRAMS:
         raise ValueError(f"no garment program for {garment_class!r}; have {sorted(PROGRAMS)}")
-    return PROGRAMS[garment_class](size)
+    return PROGRAMS[garment_class](size, **design)

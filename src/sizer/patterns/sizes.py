@@ -11,7 +11,9 @@ base measurements at M are those of a regular-fit garment whose chart
 size M is worn at a body chest of about 96-100 cm (tops) or a body hip of
 about 98-102 cm (trousers): the chest ease of a regular knit tee is 6-10
 cm at its chart size. All values are centimetres, finished garment
-measurements (flat width x 2 for girths).
+measurements (flat width x 2 for girths). The size chart gives a body
+the size whose chest is nearest its chest + 8 cm (tops) or whose hip is
+nearest its hip + 4 cm (trousers).
 
 | t-shirt | S | M | L | XL | grade |
 |---|---|---|---|---|---|
@@ -40,18 +42,27 @@ measurements (flat width x 2 for girths).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from sizer.data.store import SIZES
 
-__all__ = ["SIZE_TABLES", "SizeTable", "garment_measurements"]
+__all__ = ["SIZE_TABLES", "SizeTable", "chart_size", "garment_measurements"]
 
 
 @dataclass(frozen=True)
 class SizeTable:
-    """Garment measurements (cm) at M and their grade per size step."""
+    """Garment measurements (cm) at M and their grade per size step.
+
+    Attributes:
+        base, grade: by measurement name.
+        chart: (garment measurement, body measurement, ease in cm): the
+            shop's size chart picks the size whose garment measurement
+            exceeds the body's by the ease nearest this.
+    """
 
     base: dict[str, float]
     grade: dict[str, float]
+    chart: tuple[str, str, float]
 
     def at(self, size: str) -> dict[str, float]:
         """The measurements of `size`, in metres."""
@@ -92,6 +103,7 @@ SIZE_TABLES = {
             "neck_width": 0.5,
             "front_neck_drop": 0.5,
         },
+        chart=("chest", "chest", 8.0),
     ),
     "pants": SizeTable(
         base={
@@ -112,6 +124,7 @@ SIZE_TABLES = {
             "rise": 1.0,
             "inseam": 1.0,
         },
+        chart=("hip", "hip", 4.0),
     ),
 }
 
@@ -123,3 +136,18 @@ def garment_measurements(garment_class: str, size: str) -> dict[str, float]:
             f"no size table for garment class {garment_class!r}; have {sorted(SIZE_TABLES)}"
         )
     return SIZE_TABLES[garment_class].at(size)
+
+
+def chart_size(garment_class: str, body: Any) -> str:
+    """The size the class's size chart gives a body (`sizer.body.measure`'s
+    result): the one whose chart measurement exceeds the body's by the
+    chart's ease most nearly (chest + 8 cm for tops, hip + 4 cm for
+    trousers)."""
+    if garment_class not in SIZE_TABLES:
+        raise ValueError(
+            f"no size table for garment class {garment_class!r}; have {sorted(SIZE_TABLES)}"
+        )
+    table = SIZE_TABLES[garment_class]
+    garment, measured, ease = table.chart
+    wanted = getattr(body, measured) + ease
+    return min(SIZES, key=lambda size: abs(table.at(size)[garment] * 100 - wanted))

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FAST", "DrapeResult", "DrapeSettings", "drape", "panel_rest"]
+__all__ = ["FAST", "DrapeResult", "DrapeSettings", "drape", "panel_rest", "simulator"]
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,9 @@ def panel_rest(
     return panel
 
 
-def _newton() -> tuple[Any, Any, Any]:
+def simulator() -> tuple[Any, Any, Any]:
+    """warp, newton and newton's Style3D cloth module, imported quietly;
+    an ImportError saying how to install them where they are missing."""
     try:
         import warp as wp
 
@@ -95,7 +97,7 @@ def _newton() -> tuple[Any, Any, Any]:
         from newton.solvers import style3d
     except ImportError as error:
         raise ImportError(
-            "draping needs the simulator: pip install 'sizer[sim]' (newton)"
+            "draping needs the simulator: pip install 'sizer[sim]' (newton, scipy)"
         ) from error
     return wp, newton, style3d
 
@@ -121,7 +123,7 @@ def drape(
             (an elastic waistband), or None.
     """
     started = time.perf_counter()
-    wp, newton, style3d = _newton()
+    wp, newton, style3d = simulator()
     builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
     newton.solvers.SolverStyle3D.register_custom_attributes(builder)
     shape = builder.default_shape_cfg.copy()

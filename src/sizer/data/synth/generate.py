@@ -7,6 +7,12 @@ A-pose), each wearing outfits of an upper and a lower garment in two or
 three consecutive sizes. The held-out split follows the paper: all samples
 of unseen subjects, plus one size of some outfits of the others (unseen
 sizes of seen subjects).
+
+Two generators: version 1 drapes each size as a scaled copy of a surface
+cut from the wearer's body (`outfit.dress`); version 2 sews garments from
+their size tables' patterns (`sewn.dress_sewn`), the same for every
+wearer, and gives each subject the sizes round the one its body's
+measurements pick from the size table (`chart_size`).
 """
 
 from __future__ import annotations
@@ -33,13 +39,16 @@ from sizer.data.store import (
 )
 from sizer.data.synth.drape import FAST, DrapeSettings
 from sizer.data.synth.outfit import Outfit, dress
+from sizer.data.synth.sewing import SEWING, SewingSettings
+from sizer.data.synth.sewn import dress_sewn
 from sizer.garments import GARMENT_CLASSES, spec
+from sizer.patterns.sizes import chart_size
 
 __all__ = ["GENERATOR_VERSION", "PRESETS", "Preset", "plan", "synthesize"]
 
 logger = logging.getLogger(__name__)
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"  # the newest; each preset names its own
 JITTERED_JOINTS = (
     "spine1",
     "spine2",
@@ -51,6 +60,10 @@ JITTERED_JOINTS = (
     "right_hip",
 )
 POSE_JITTER = 0.03  # rad, standard deviation
+# Generator v2 also varies how each subject stands: arms raised or lowered
+# from the A-pose by up to 10°, legs apart or together by up to 3° each.
+ARM_RANGE = np.radians(10.0)
+STANCE_RANGE = np.radians(3.0)
 # The coat's mid-thigh hem closes around each leg, so over a skirt (one tube
 # round both thighs) it would have to pass through the skirt between the legs.
 INCOMPATIBLE = {("coat", "skirt")}
@@ -69,6 +82,7 @@ class Preset:
         out (the paper's "unseen garment size for seen subjects").
     scans: whether samples get a scan-like mesh (`scan/vertices`,
         `scan/faces`, about 0.7 MB each).
+    version: the generator ("1": scaled body cuts, "2": sewn patterns).
     """
 
     name: str
@@ -80,6 +94,8 @@ class Preset:
     test_sizes: float
     scans: bool = False
     settings: DrapeSettings = FAST
+    version: str = GENERATOR_VERSION
+    sewing: SewingSettings = SEWING
 
 
 PRESETS = {
@@ -87,7 +103,7 @@ PRESETS = {
         "tiny",
         subjects=3,
         upper=("t-shirt",),
-        lower=("shorts",),
+        lower=("pants",),
         sizes=(3,),
         test_subjects=0.34,
         test_sizes=1.0,
@@ -101,6 +117,9 @@ PRESETS = {
         sizes=(2, 3),
         test_subjects=0.1,
         test_sizes=0.25,
+        # Generator v2 has garment programs for the t-shirt and trousers
+        # only so far; the full preset stays on v1 until all ten sew.
+        version="1",
     ),
 }
 
@@ -116,6 +135,8 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
     rules = _preset(preset)
     rng = np.random.default_rng(seed)
     split_rng = np.random.default_rng([seed, 1])
+    # A stream of its own too: v1's plans stay as they were.
+    stance_rng = np.random.default_rng([seed, 2])
     betas = body.sample_betas(rules.subjects, seed=seed).double().cpu().numpy()
     held_out_subjects = set(
         rng.permutation(rules.subjects)[
@@ -123,25 +144,36 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
         ].tolist()
     )
     jittered = [body.joint_names.index(name) for name in JITTERED_JOINTS]
+    measured = _measure_subjects(body, betas) if rules.version != "1" else []
     samples = []
     for index in range(rules.subjects):
         subject = f"s{index:03d}"
         pose = np.zeros((body.num_joints, 3))
         pose[jittered] = rng.normal(0.0, POSE_JITTER, (len(jittered), 3))
+        if rules.version != "1":
+            pose += _stance(body, stance_rng)
         for upper in rules.upper:
             lowers = [c for c in rules.lower if (upper, c) not in INCOMPATIBLE]
             lower = lowers[int(rng.integers(len(lowers)))]
             count = int(rng.choice(rules.sizes))
             first = int(rng.integers(0, len(SIZES) - count + 1))
-            sizes = SIZES[first : first + count]
-            held_out_size = sizes[int(rng.integers(count))]
+            if rules.version == "1":
+                windows = {name: SIZES[first : first + count] for name in (upper, lower)}
+            else:
+                # Sizes round each garment's chart size, as a shopper tries them.
+                windows = {
+                    name: _window(chart_size(name, measured[index]), count)
+                    for name in (upper, lower)
+                }
+            held_out = int(rng.integers(count))
             # A stream of its own, so the split leaves every other draw
             # (and so every sample) as it is.
             holds_size_out = split_rng.random() < rules.test_sizes
-            for size in sizes:
-                garments = {upper: size, lower: size}
-                test = index in held_out_subjects or (holds_size_out and size == held_out_size)
-                sample_id = f"{subject}_{upper}-{size}_{lower}-{size}"
+            for position in range(count):
+                garments = {name: windows[name][position] for name in (upper, lower)}
+                size = garments[upper]
+                test = index in held_out_subjects or (holds_size_out and position == held_out)
+                sample_id = f"{subject}_{upper}-{size}_{lower}-{garments[lower]}"
                 sample_seed = int(rng.integers(2**31))
                 entry = SampleEntry(
                     id=sample_id,
@@ -155,6 +187,40 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
                     (entry, Outfit(subject, betas[index], pose.copy(), garments, sample_seed))
                 )
     return samples
+
+
+def _stance(body: Any, rng: np.random.Generator) -> np.ndarray:
+    """Axis-angle (J, 3) added to the A-pose: both arms raised by one angle,
+    both legs spread by another, about the body's forward axis (-y)."""
+    arms = rng.uniform(-ARM_RANGE, ARM_RANGE)
+    legs = rng.uniform(-STANCE_RANGE, STANCE_RANGE)
+    pose = np.zeros((body.num_joints, 3))
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        # About y, a negative angle turns the left arm up and the left leg
+        # out (mirrored on the right): `arms` > 0 raises both, `legs` > 0
+        # spreads both.
+        pose[body.joint_names.index(f"{side}_shoulder"), 1] -= sign * arms
+        pose[body.joint_names.index(f"{side}_hip"), 1] -= sign * legs
+    return pose
+
+
+def _window(chart: str, count: int) -> tuple[str, ...]:
+    """`count` consecutive sizes centred on `chart`, moved inside S..XL."""
+    first = min(max(SIZES.index(chart) - (count - 1) // 2, 0), len(SIZES) - count)
+    return SIZES[first : first + count]
+
+
+def _measure_subjects(body: Any, betas: np.ndarray) -> list[Any]:
+    import torch
+
+    from sizer.body import measure
+
+    with torch.no_grad():
+        out = body(torch.tensor(betas, dtype=body.template.dtype))
+    return [
+        measure(out.vertices[i], body.faces, out.joints[i], body.joint_names, body.region_labels)
+        for i in range(len(betas))
+    ]
 
 
 def _is_complete(path: Path) -> bool:
@@ -184,10 +250,15 @@ def _start_worker() -> None:
     _WORKER["body"] = body.load("default")
 
 
-def _make(job: tuple[str, SampleEntry, Outfit, Preset]) -> tuple[str, float]:
-    root, entry, outfit, rules = job
+def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[str, float]:
+    root, entry, outfit, rules, device = job
     started = time.perf_counter()
-    arrays, _ = dress(_WORKER["body"], outfit, rules.settings, scan=rules.scans)
+    if rules.version == "1":
+        arrays, _ = dress(_WORKER["body"], outfit, rules.settings, scan=rules.scans)
+    else:
+        arrays, _ = dress_sewn(
+            _WORKER["body"], outfit, rules.sewing, scan=rules.scans, device=device
+        )
     write_sample(root, entry, arrays)
     return entry.id, time.perf_counter() - started
 
@@ -216,6 +287,7 @@ def synthesize(
     seed: int = 0,
     workers: int = 1,
     shard: tuple[int, int] = (0, 1),
+    device: str = "cpu",
 ) -> Manifest:
     """Generate (or finish generating) a synthetic dataset in `out`.
 
@@ -226,6 +298,8 @@ def synthesize(
         workers: worker processes.
         shard: `(i, n)`: make only every n-th sample starting at i, so n
             machines or runs can share the work.
+        device: where generator v2 simulates: "cpu" or a CUDA device
+            ("cuda", "cuda:0"); v1 always runs on the CPU.
 
     Samples already in `out` are kept (a rerun resumes); each new one is
     written atomically. The manifest lists every finished sample of the
@@ -246,7 +320,7 @@ def synthesize(
         # Version, preset and seed fix the plan (and the preset the
         # settings); samples of two plans must not mix in one directory.
         existing = read_manifest(root).generator
-        wanted = {"version": GENERATOR_VERSION, "preset": preset, "seed": seed}
+        wanted = {"version": rules.version, "preset": preset, "seed": seed}
         found = {key: existing.get(key) for key in wanted}
         if found != wanted:
             raise ValueError(
@@ -261,7 +335,7 @@ def synthesize(
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
     todo = [
-        (str(root), entry, outfit, rules)
+        (str(root), entry, outfit, rules, device)
         for entry, outfit in mine
         if not _is_complete(root / entry.file)
     ]
@@ -282,11 +356,11 @@ def synthesize(
     from sizer.garments.template import body_fingerprint
 
     generator = {
-        "version": GENERATOR_VERSION,
+        "version": rules.version,
         "preset": preset,
         "seed": seed,
         "scans": rules.scans,
-        "settings": asdict(rules.settings),
+        "settings": asdict(rules.settings if rules.version == "1" else rules.sewing),
     }
     return write_manifest(
         root, f"default:{body_fingerprint(model)}", generator, [entry for entry, _ in samples]

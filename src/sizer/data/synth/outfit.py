@@ -193,7 +193,7 @@ def _drape_one(
     return result, draped, stats
 
 
-def _personal_details(
+def personal_details(
     body: BodyModel, vertices: NDArray[np.float64], seed: int
 ) -> NDArray[np.float64]:
     """Per-vertex offsets (V, 3) a subject has beyond the smooth body: hair
@@ -292,7 +292,7 @@ def dress(
             [collider_faces, tpl.faces.astype(np.int32) + len(collider_vertices)]
         )
         collider_vertices = np.concatenate([collider_vertices, under])
-    details = _personal_details(body, vertices, outfit.detail_seed)
+    details = personal_details(body, vertices, outfit.detail_seed)
     with torch.no_grad():
         detailed = body(betas, pose, offsets=torch.tensor(details[None], dtype=body.template.dtype))
     body_under = detailed.vertices[0].double().cpu().numpy()

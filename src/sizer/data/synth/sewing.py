@@ -18,14 +18,13 @@ The rest shape is each triangle's flat panel coordinates.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sizer.data.synth.drape import _newton
+from sizer.data.synth.drape import simulator
 from sizer.geometry import MeshBVH, vertex_normals
 
 __all__ = ["SEWING", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
@@ -38,6 +37,7 @@ class SewingSettings:
     closing_dt: float = 1.0 / 300
     closing_steps: int = 150
     closing_speed: float = 0.6  # m/s: particle speeds are capped at this while closing
+    closing_iterations: int = 4
     settle_dt: float = 1.0 / 30
     settle_frames: int = 90  # at most
     min_settle_frames: int = 15
@@ -77,24 +77,37 @@ class SewingResult:
 
 
 def push_out(
-    vertices: NDArray[np.float64],
-    body_vertices: NDArray[np.float32],
-    body_faces: NDArray[np.int32],
+    vertices: NDArray[np.floating[Any]],
+    faces: NDArray[np.integer[Any]],
+    surface_vertices: NDArray[np.floating[Any]],
+    surface_faces: NDArray[np.integer[Any]],
     clearance: float,
+    reach: float = np.inf,
+    rounds: int = 8,
 ) -> tuple[NDArray[np.float64], int]:
-    """Vertices inside the body or nearer than `clearance` moved out along
-    the body's normal at their closest point, to `clearance` outside."""
-    bvh = MeshBVH(body_vertices, body_faces)
-    signed = bvh.signed_distances(vertices)
-    near = signed < clearance
-    moved = vertices.copy()
-    if near.any():
-        hits = bvh.closest_points(vertices[near])
-        normals = vertex_normals(body_vertices, body_faces)
-        hit_normals = np.einsum("pk,pkc->pc", hits.barycentric, normals[body_faces[hits.face_ids]])
-        hit_normals /= np.maximum(np.linalg.norm(hit_normals, axis=1, keepdims=True), 1e-12)
-        moved[near] = hits.points + clearance * hit_normals
-    return moved, int(near.sum())
+    """Garment vertices behind a surface (the body, or a garment under this
+    one) or nearer than `clearance` in front of it, moved out along the
+    garment's own normals until they clear it (a few rounds of
+    signed-distance steps). Moving along the garment's normals, not to the
+    surface's closest points, keeps its triangles from collapsing where many
+    vertices share one closest point. Only vertices within `reach` of the
+    surface count: an open surface (a garment) has a front and a back only
+    near itself.
+
+    Returns the moved vertices and how many moved."""
+    bvh = MeshBVH(surface_vertices, surface_faces)
+    normals = vertex_normals(vertices, faces).astype(np.float64)
+    moved = np.array(vertices, dtype=np.float64)
+    touched = np.zeros(len(vertices), dtype=bool)
+    near_surface = bvh.closest_points(vertices).distances < reach
+    for _ in range(rounds):
+        need = clearance - bvh.signed_distances(moved).astype(np.float64)
+        near = (need > 1e-4) & near_surface
+        if not near.any():
+            break
+        touched |= near
+        moved[near] += need[near, None] * normals[near]
+    return moved, int(touched.sum())
 
 
 def simulate_sewing(
@@ -107,7 +120,6 @@ def simulate_sewing(
     held: NDArray[np.int64] | None = None,
     settings: SewingSettings = SEWING,
     device: str = "cpu",
-    progress: Callable[[str, int], None] | None = None,
 ) -> SewingResult:
     """Close the seams, then let the garment settle on a static collider.
 
@@ -119,7 +131,7 @@ def simulate_sewing(
         held: vertices held in place while the seams close (a waistband).
         device: "cpu" or a warp CUDA device ("cuda", "cuda:0").
     """
-    wp, newton, style3d = _newton()
+    wp, newton, style3d = simulator()
     builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
     newton.solvers.SolverStyle3D.register_custom_attributes(builder)
     shape = builder.default_shape_cfg.copy()
@@ -171,11 +183,12 @@ def simulate_sewing(
 
     started = time.perf_counter()
     model.set_gravity((0.0, 0.0, 0.0))
+    solver.config.iterations = settings.closing_iterations
     if held is not None and len(held):
         pinned = masses.copy()
         pinned[held] = 0.0
         model.particle_mass.assign(pinned)
-    for index in range(settings.closing_steps):
+    for _ in range(settings.closing_steps):
         step(settings.closing_dt)
         velocity = current.particle_qd.numpy()
         speed = np.linalg.norm(velocity, axis=1)
@@ -183,10 +196,9 @@ def simulate_sewing(
         if fast.any():
             velocity[fast] *= (settings.closing_speed / speed[fast])[:, None]
             current.particle_qd.assign(velocity)
-        if progress is not None:
-            progress("closing", index)
     closing_seconds = time.perf_counter() - started
     model.particle_mass.assign(masses)
+    solver.config.iterations = settings.iterations
     current.particle_qd.zero_()
     model.set_gravity((0.0, 0.0, -9.81))
     started = time.perf_counter()
@@ -195,8 +207,6 @@ def simulate_sewing(
     frame = 0
     for frame in range(1, settings.settle_frames + 1):
         step(settings.settle_dt)
-        if progress is not None:
-            progress("settling", frame)
         if frame % 5 == 0 or frame == settings.settle_frames:
             speed_p99 = float(
                 np.percentile(np.linalg.norm(current.particle_qd.numpy(), axis=1), 99)

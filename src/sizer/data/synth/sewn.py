@@ -1,0 +1,386 @@
+"""One sample of generator v2: a subject in an outfit of garments sewn from
+their size tables' patterns, draped, checked, registered into the class
+templates (SMPL+G) and turned into the arrays of the dataset format.
+
+Per garment, lower first: the pattern of its size (`sizer.patterns`),
+placed round the body and sewn into one mesh, pushed clear of whatever it
+will lie on (the body, and the lower garment for the upper one), closed
+and settled (`sizer.data.synth.sewing`); vertices still inside the body
+are pushed out along the garment's own normals (not onto the body's
+nearest point, which for a deep vertex can lie across a limb and made
+long edges in generator v1). The draped mesh is kept (`raw/<class>/...`)
+and registered into the class template (`garment/<class>`), so networks
+keep fixed connectivity.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer.body import REGIONS, BodyModel
+from sizer.data.synth.outfit import Outfit, personal_details
+from sizer.data.synth.scan import scan_like
+from sizer.data.synth.sewing import SEWING, SewingSettings, push_out, simulate_sewing
+from sizer.fit import garment_fit
+from sizer.garments import GarmentTemplate, garment_vertices, template
+from sizer.geometry import MeshBVH, surface_area, vertex_normals
+from sizer.patterns import PatternMesh, sew
+from sizer.patterns.placement import BodyPlacement, place
+from sizer.patterns.programs import leg_length_for, pattern
+
+__all__ = ["SewnGarmentStats", "covered_by", "dress_sewn", "register_to_template"]
+
+SPACING = 0.015  # m: edge length of the sewn meshes
+WAISTBAND = 0.04  # m: the top of a lower garment is a waistband this deep
+WAISTBAND_STIFFNESS = 5.0
+LAYER_CLEARANCE = 0.006  # m: an upper garment starts this far outside the lower one
+LAYER_REACH = 0.03  # m: ... where it starts within this of the lower one
+REGISTRATION_ROUNDS = (4.0, 1.0, 0.25)  # smoothness weight of each round
+
+
+@dataclass
+class SewnGarmentStats:
+    """Measured on one sewn and draped garment (SI units; fit in cm/mm).
+
+    The fields v1 and v2 share (class, size, areas, mean gap, penetration,
+    stretch, frames, settled) mean the same in both.
+    """
+
+    garment_class: str
+    size: str
+    measurements: dict[str, float]  # the pattern's, m (size table and design)
+    design: dict[str, str]  # design options (trousers' leg length)
+    rest_area: float
+    area: float
+    mean_gap: float  # m, mean signed distance to the body
+    inside_before_fix: float
+    fixed: int
+    max_stretch: float
+    p99_stretch: float
+    frames: int
+    settled: bool
+    pushed_at_start: int
+    fit: dict[str, Any]
+    registration_to_drape: float  # m, mean: template vertices to the drape
+    drape_to_registration: float  # m, mean: drape vertices to the registered template
+    drape_vertices: int
+    # Wall time stays out of the sample files (same seed, same bytes).
+    seconds: dict[str, float] = field(default_factory=dict, compare=False)
+
+
+def _edges(faces: NDArray[np.integer[Any]]) -> NDArray[np.int64]:
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    unique: NDArray[np.int64] = np.unique(np.sort(edges, axis=1), axis=0)
+    return unique
+
+
+def register_to_template(
+    start: NDArray[np.floating[Any]],
+    faces: NDArray[np.integer[Any]],
+    drape_vertices: NDArray[np.floating[Any]],
+    drape_faces: NDArray[np.integer[Any]],
+    rounds: tuple[float, ...] = REGISTRATION_ROUNDS,
+) -> tuple[NDArray[np.float64], float, float]:
+    """Fit a template mesh (`start`, (m, 3), fitted to the body) onto a
+    draped garment: each round pulls every template vertex to its closest
+    point on the drape while a graph Laplacian keeps the displacement
+    smooth (weight per round), and the last result is projected onto the
+    drape.
+
+    Returns the registered vertices and the mean distances template ->
+    drape (before the projection: how far the template had to be pulled
+    apart from it) and drape -> registered template (cloth the template
+    does not reach: a longer sleeve or hem).
+    """
+    from scipy.sparse import coo_matrix, diags, identity
+    from scipy.sparse.linalg import spsolve
+
+    start = np.asarray(start, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    count = len(start)
+    edges = _edges(faces)
+    adjacency = coo_matrix(
+        (np.ones(2 * len(edges)), (edges.ravel(), edges[:, ::-1].ravel())), shape=(count, count)
+    ).tocsr()
+    degree = np.asarray(adjacency.sum(axis=1)).ravel()
+    laplacian = identity(count) - diags(1.0 / np.maximum(degree, 1)) @ adjacency
+    normal_matrix = (laplacian.T @ laplacian).tocsc()
+    drape = MeshBVH(drape_vertices, drape_faces)
+    current = start.copy()
+    for weight in rounds:
+        targets = drape.closest_points(current).points.astype(np.float64)
+        system = (identity(count) + weight * normal_matrix).tocsc()
+        displacement = spsolve(system, targets - start)
+        current = start + np.asarray(displacement).reshape(count, 3)
+    to_drape = float(drape.closest_points(current).distances.mean())
+    registered = drape.closest_points(current).points.astype(np.float64)
+    back = MeshBVH(registered, faces).closest_points(drape_vertices).distances
+    return registered, to_drape, float(back.mean())
+
+
+def covered_by(
+    body_vertices: NDArray[np.floating[Any]],
+    body_faces: NDArray[np.integer[Any]],
+    garment_vertices: NDArray[np.floating[Any]],
+    garment_faces: NDArray[np.integer[Any]],
+    candidates: NDArray[np.bool_],
+    reach: float = 0.1,
+    smoothing: int = 10,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Which body vertices (V,) a garment covers, and where each lands on
+    it (V, 3).
+
+    A candidate vertex is covered when its closest garment point is within
+    `reach` and lies out along the skin's normal (within 45°), so a forearm
+    beside a short sleeve's cuff is not covered. Closest points of a loose
+    garment jump between neighbouring skin vertices, so the offsets to them
+    are smoothed over the covered skin before landing on the garment.
+    """
+    body_vertices = np.asarray(body_vertices, dtype=np.float64)
+    body_faces = np.asarray(body_faces, dtype=np.int64)
+    garment = MeshBVH(garment_vertices, garment_faces)
+    hits = garment.closest_points(body_vertices)
+    normals = vertex_normals(body_vertices, body_faces).astype(np.float64)
+    offset = hits.points.astype(np.float64) - body_vertices
+    distance = np.linalg.norm(offset, axis=1)
+    along = np.einsum("vc,vc->v", offset, normals)
+    covered = candidates & (distance < reach) & (along > np.cos(np.pi / 4) * distance)
+    edges = _edges(body_faces)
+    edges = edges[covered[edges[:, 0]] & covered[edges[:, 1]]]
+    for _ in range(smoothing):
+        total = offset.copy()
+        np.add.at(total, edges[:, 0], offset[edges[:, 1]])
+        np.add.at(total, edges[:, 1], offset[edges[:, 0]])
+        count = 1.0 + np.bincount(edges.ravel(), minlength=len(offset))
+        offset = np.where(covered[:, None], total / count[:, None], offset)
+    landed = garment.closest_points(body_vertices + offset).points.astype(np.float64)
+    return covered, landed
+
+
+def _repair(
+    vertices: NDArray[np.float64],
+    faces: NDArray[np.int64],
+    body_vertices: NDArray[np.float32],
+    body_faces: NDArray[np.int32],
+    radius: float,
+) -> tuple[NDArray[np.float64], float, int]:
+    """Vertices inside the body pushed out along the garment's normals;
+    returns them, the share that was inside and how many moved."""
+    inside = MeshBVH(body_vertices, body_faces).signed_distances(vertices) < 0
+    if not inside.any():
+        return vertices, 0.0, 0
+    repaired, _ = push_out(vertices, faces, body_vertices, body_faces, radius)
+    # Only the vertices that were inside move; the rest stay as draped.
+    result = vertices.copy()
+    result[inside] = repaired[inside]
+    return result, float(inside.mean()), int(inside.sum())
+
+
+def _stretch(vertices: NDArray[np.float64], sewn: PatternMesh) -> tuple[float, float]:
+    rest_edges = sewn.rest - np.roll(sewn.rest, -1, axis=1)  # (F, 3, 2): 0-1, 1-2, 2-0
+    rest = np.linalg.norm(rest_edges, axis=2).ravel()
+    corners = vertices[sewn.faces]
+    draped = np.linalg.norm(corners - np.roll(corners, -1, axis=1), axis=2).ravel()
+    ratio = draped / np.maximum(rest, 1e-12)
+    return float(ratio.max()), float(np.percentile(ratio, 99))
+
+
+def _drape_garment(
+    body: BodyModel,
+    placement: BodyPlacement,
+    tpl: GarmentTemplate,
+    size: str,
+    fitted: NDArray[np.float64],
+    collider: tuple[NDArray[np.float32], NDArray[np.int32]],
+    under: tuple[NDArray[np.float32], NDArray[np.int32]] | None,
+    settings: SewingSettings,
+    device: str,
+) -> tuple[NDArray[np.float64], PatternMesh, NDArray[np.float64], SewnGarmentStats]:
+    seconds: dict[str, float] = {}
+    started = time.perf_counter()
+    design = (
+        {"leg": leg_length_for(placement.measurements.inseam, size)} if tpl.name == "pants" else {}
+    )
+    drafted = pattern(tpl.name, size, **design)
+    sewn = sew(drafted, place(drafted, placement), SPACING)
+    body_vertices = placement.vertices.astype(np.float32)
+    body_faces = placement.faces.astype(np.int32)
+    start, pushed = push_out(
+        sewn.vertices, sewn.faces, body_vertices, body_faces, settings.start_clearance
+    )
+    if under is not None:
+        start, over = push_out(
+            start, sewn.faces, under[0], under[1], LAYER_CLEARANCE, reach=LAYER_REACH
+        )
+        pushed += over
+    top = sewn.rest[..., 1].max()
+    stiffness, held = None, None
+    if tpl.layer == "lower":
+        # The waistband: held while the seams close, stiffer after.
+        band = sewn.rest[..., 1].mean(axis=1) > top - WAISTBAND
+        stiffness = np.where(band, WAISTBAND_STIFFNESS, 1.0)
+        waist = [loop for name, loop in sewn.openings.items() if name.endswith(".waist")]
+        held = np.unique(np.concatenate(waist))
+    seconds["sewing"] = time.perf_counter() - started
+    result = simulate_sewing(
+        collider[0],
+        collider[1],
+        start,
+        sewn.faces,
+        sewn.rest,
+        stiffness,
+        held,
+        settings,
+        device=device,
+    )
+    seconds["closing"], seconds["settling"] = result.closing_seconds, result.settle_seconds
+    started = time.perf_counter()
+    draped, inside, fixed = _repair(
+        result.vertices.astype(np.float64),
+        sewn.faces,
+        body_vertices,
+        body_faces,
+        settings.particle_radius,
+    )
+    registered, to_drape, from_drape = register_to_template(fitted, tpl.faces, draped, sewn.faces)
+    seconds["registration"] = time.perf_counter() - started
+    j = placement.joints
+    torso = np.array([not name.startswith("sleeve") for name in sewn.panel_names])[sewn.face_panels]
+    fit = garment_fit(
+        draped,
+        sewn.faces,
+        placement.vertices,
+        placement.faces,
+        placement.measurements,
+        (j["left_knee"], j["right_knee"]),
+        (j["left_ankle"], j["right_ankle"]),
+        torso,
+    )
+    max_stretch, p99_stretch = _stretch(draped, sewn)
+    signed = MeshBVH(body_vertices, body_faces).signed_distances(draped)
+    stats = SewnGarmentStats(
+        garment_class=tpl.name,
+        size=size,
+        measurements={k: round(v, 4) for k, v in drafted.meta.items()},
+        design=design,
+        rest_area=sewn.rest_area,
+        area=float(surface_area(draped, sewn.faces)),
+        mean_gap=float(signed.mean()),
+        inside_before_fix=inside,
+        fixed=fixed,
+        max_stretch=max_stretch,
+        p99_stretch=p99_stretch,
+        frames=result.settle_frames,
+        settled=result.settled,
+        pushed_at_start=pushed,
+        fit=fit.as_dict(),
+        registration_to_drape=to_drape,
+        drape_to_registration=from_drape,
+        drape_vertices=len(draped),
+        seconds=seconds,
+    )
+    return draped, sewn, registered, stats
+
+
+def dress_sewn(
+    body: BodyModel,
+    outfit: Outfit,
+    settings: SewingSettings = SEWING,
+    scan: bool = False,
+    device: str = "cpu",
+) -> tuple[dict[str, NDArray[Any]], list[SewnGarmentStats]]:
+    """Sew and drape the outfit on the subject (lower garment first, then
+    the upper one over the body and the lower garment) and build the
+    sample arrays; with `scan`, also a scan-like mesh of the clothed
+    surface.
+
+    Raises:
+        ValueError: an outfit with two garments of one layer, or a class
+            with no garment program yet.
+    """
+    templates = {name: template(name, body) for name in outfit.garments}
+    layers = [tpl.layer for tpl in templates.values()]
+    if len(layers) != len(set(layers)):
+        raise ValueError(
+            f"outfit {sorted(outfit.garments)}: at most one upper and one lower garment"
+        )
+    betas = torch.tensor(outfit.betas[None], dtype=body.template.dtype)
+    pose = torch.tensor(outfit.pose[None], dtype=body.template.dtype)
+    with torch.no_grad():
+        smooth = body(betas, pose)
+    vertices = smooth.vertices[0].double().cpu().numpy()
+    joints = smooth.joints[0].double().cpu().numpy()
+    faces = body.faces.cpu().numpy().astype(np.int32)
+    placement = BodyPlacement.of(vertices, faces, joints, body.joint_names, body.region_labels)
+    collider_vertices, collider_faces = vertices.astype(np.float32), faces
+    order = sorted(outfit.garments, key=lambda name: templates[name].layer == "upper")
+    draped_garments: list[tuple[GarmentTemplate, NDArray[np.float64], NDArray[np.int64]]] = []
+    arrays: dict[str, NDArray[Any]] = {}
+    stats = []
+    under: tuple[NDArray[np.float32], NDArray[np.int32]] | None = None
+    for name in order:
+        tpl = templates[name]
+        with torch.no_grad():
+            fitted = garment_vertices(body, tpl, betas, pose)[0].double().cpu().numpy()
+        draped, sewn, registered, garment_stats = _drape_garment(
+            body,
+            placement,
+            tpl,
+            outfit.garments[name],
+            fitted,
+            (collider_vertices, collider_faces),
+            under,
+            settings,
+            device,
+        )
+        stats.append(garment_stats)
+        draped_garments.append((tpl, draped, sewn.faces))
+        arrays[f"garment/{name}"] = registered.astype(np.float32)
+        arrays[f"raw/{name}/vertices"] = draped.astype(np.float32)
+        arrays[f"raw/{name}/faces"] = sewn.faces.astype(np.int32)
+        # What comes next lies on the body and this garment.
+        collider_faces = np.concatenate(
+            [collider_faces, sewn.faces.astype(np.int32) + len(collider_vertices)]
+        )
+        collider_vertices = np.concatenate([collider_vertices, draped.astype(np.float32)])
+        under = (draped.astype(np.float32), sewn.faces.astype(np.int32))
+    details = personal_details(body, vertices, outfit.detail_seed)
+    with torch.no_grad():
+        detailed = body(betas, pose, offsets=torch.tensor(details[None], dtype=body.template.dtype))
+    body_under = detailed.vertices[0].double().cpu().numpy()
+    registration = body_under.copy()
+    # Hands, feet and the head are never under these garments; the
+    # templates' own cut-outs always are. Outermost layer wins: the upper
+    # garment comes last.
+    labels = body.region_labels.cpu().numpy()
+    bare = np.isin(labels, [REGIONS.index(name) for name in ("head", "hand", "foot")])
+    for tpl, draped, garment_faces in draped_garments:
+        covered, points = covered_by(
+            body_under, faces.astype(np.int64), draped, garment_faces, ~bare
+        )
+        covered[tpl.covered_body_vertices] = True
+        registration[covered] = points[covered]
+    arrays.update(
+        {
+            "registration": registration.astype(np.float32),
+            "body": body_under.astype(np.float32),
+            "betas": outfit.betas.astype(np.float64),
+            "pose": outfit.pose.astype(np.float64),
+            "trans": np.zeros(3),
+            "stats": np.array(
+                json.dumps([{k: v for k, v in asdict(s).items() if k != "seconds"} for s in stats])
+            ),
+        }
+    )
+    if scan:
+        arrays["scan/vertices"], arrays["scan/faces"] = scan_like(
+            arrays["registration"], faces, seed=outfit.detail_seed + 1
+        )
+    return arrays, stats

@@ -1,0 +1,100 @@
+"""The pieces of generator v2 around the simulation: pushing cloth clear
+of a body, registering a drape into a template, what a garment covers,
+and the simulation on a CUDA device where there is one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sizer.data.synth.sewing import push_out
+from sizer.data.synth.sewn import covered_by, register_to_template
+from sizer.geometry import signed_distances, uv_sphere, vertex_normals
+
+
+def test_push_out_clears_the_body_along_the_garment_normals() -> None:
+    body_vertices, body_faces = uv_sphere(24, 32, 0.1)
+    cloth_vertices, cloth_faces = uv_sphere(12, 16, 0.095)  # starts inside
+    moved, count = push_out(
+        cloth_vertices.astype(np.float64), cloth_faces, body_vertices, body_faces, 0.008
+    )
+    assert count == len(cloth_vertices)
+    assert signed_distances(body_vertices, body_faces, moved).min() > 0.008 - 1e-3
+    # Along the cloth's own normals: every vertex stays on its ray.
+    normals = vertex_normals(cloth_vertices, cloth_faces)
+    offset = moved - cloth_vertices
+    along = np.einsum("vc,vc->v", offset, normals)
+    np.testing.assert_allclose(np.linalg.norm(offset, axis=1), along, atol=1e-6)
+    # An open surface only counts within its reach.
+    far = cloth_vertices.astype(np.float64) * 3
+    untouched, count = push_out(far, cloth_faces, body_vertices, body_faces, 0.008, reach=0.03)
+    assert count == 0
+    np.testing.assert_array_equal(untouched, far)
+
+
+def test_register_to_template_lands_on_the_drape() -> None:
+    template_vertices, faces = uv_sphere(16, 24, 0.1)
+    drape_vertices, drape_faces = uv_sphere(30, 40, 0.13)
+    drape_vertices = drape_vertices * np.array([1.0, 1.0, 1.2], dtype=np.float32)
+    registered, to_drape, from_drape = register_to_template(
+        template_vertices.astype(np.float64), faces, drape_vertices.astype(np.float64), drape_faces
+    )
+    # On the drape (an ellipsoid x²/a² + y²/a² + z²/c² = 1), and covering it.
+    a, c = 0.13, 0.156
+    level = (registered[:, 0] ** 2 + registered[:, 1] ** 2) / a**2 + registered[:, 2] ** 2 / c**2
+    np.testing.assert_allclose(level, 1.0, atol=0.03)
+    assert to_drape < 0.002
+    assert from_drape < 0.01
+    # Smooth: neighbours keep their spacing up to the change of scale.
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    before = np.linalg.norm(template_vertices[edges[:, 0]] - template_vertices[edges[:, 1]], axis=1)
+    after = np.linalg.norm(registered[edges[:, 0]] - registered[edges[:, 1]], axis=1)
+    ratio = after / before  # the drape is 1.3 (around) to 1.56 (up) times the template
+    assert ratio.max() / np.median(ratio) < 2.0  # no edge torn long
+
+
+def test_covered_by_takes_what_lies_under_the_cloth() -> None:
+    body_vertices, body_faces = uv_sphere(24, 32, 0.1)
+    shell_vertices, shell_faces = uv_sphere(24, 32, 0.13)
+    lower_half = shell_faces[(shell_vertices[shell_faces][:, :, 2] < 0).all(axis=1)]
+    everything = np.ones(len(body_vertices), dtype=bool)
+    covered, landed = covered_by(
+        body_vertices.astype(np.float64), body_faces, shell_vertices, lower_half, everything
+    )
+    assert covered[body_vertices[:, 2] < -0.02].all()
+    assert not covered[body_vertices[:, 2] > 0.03].any()
+    np.testing.assert_allclose(np.linalg.norm(landed[covered], axis=1), 0.13, atol=2e-3)
+    nothing = np.zeros(len(body_vertices), dtype=bool)
+    none, _ = covered_by(
+        body_vertices.astype(np.float64), body_faces, shell_vertices, lower_half, nothing
+    )
+    assert not none.any()
+
+
+def cuda_device() -> bool:
+    try:
+        import warp as wp
+
+        return bool(wp.get_cuda_device_count())
+    except ImportError:
+        return False
+
+
+@pytest.mark.skipif(not cuda_device(), reason="needs a CUDA device for warp")
+def test_the_drape_runs_on_cuda_like_on_the_cpu() -> None:
+    import torch
+
+    from sizer import body
+    from sizer.data.synth import Outfit
+    from sizer.data.synth.sewn import dress_sewn
+
+    model = body.load()
+    outfit = Outfit(
+        "s", np.zeros(model.num_betas), np.zeros((model.num_joints, 3)), {"t-shirt": "M"}, 0
+    )
+    torch.set_num_threads(1)
+    _, (cpu,) = dress_sewn(model, outfit, device="cpu")
+    _, (gpu,) = dress_sewn(model, outfit, device="cuda")
+    assert gpu.settled
+    assert gpu.fit["ease"]["waist"] == pytest.approx(cpu.fit["ease"]["waist"], abs=2.0)
+    assert gpu.area == pytest.approx(cpu.area, rel=0.03)
