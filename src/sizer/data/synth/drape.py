@@ -12,12 +12,22 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FAST", "DrapeResult", "DrapeSettings", "drape", "panel_rest", "simulator"]
+__all__ = [
+    "FAST",
+    "ClothScene",
+    "DrapeResult",
+    "DrapeSettings",
+    "Fabric",
+    "cloth_scene",
+    "drape",
+    "panel_rest",
+    "simulator",
+]
 
 
 @dataclass(frozen=True)
@@ -102,6 +112,120 @@ def simulator() -> tuple[Any, Any, Any]:
     return wp, newton, style3d
 
 
+class Fabric(Protocol):
+    """The settings a cloth scene needs (both generators' settings have them)."""
+
+    @property
+    def density(self) -> float: ...
+    @property
+    def stretch(self) -> tuple[float, float, float]: ...
+    @property
+    def bending(self) -> float: ...
+    @property
+    def particle_radius(self) -> float: ...
+    @property
+    def contact_ke(self) -> float: ...
+    @property
+    def contact_kd(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def contact_margin(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def linear_iterations(self) -> int: ...
+
+
+@dataclass
+class ClothScene:
+    """A Style3D cloth over a static mesh collider, ready to step.
+
+    Attributes:
+        model, solver: newton's; states `current` and `following` swap
+        each step.
+    """
+
+    model: Any
+    solver: Any
+    current: Any
+    following: Any
+    control: Any
+    pipeline: Any
+    contacts: Any
+
+    def step(self, dt: float) -> None:
+        self.pipeline.collide(self.current, self.contacts)
+        self.solver.step(self.current, self.following, self.control, self.contacts, dt)
+        self.current, self.following = self.following, self.current
+
+    def p99_speed(self) -> float:
+        return float(np.percentile(np.linalg.norm(self.current.particle_qd.numpy(), axis=1), 99))
+
+
+def cloth_scene(
+    collider_vertices: NDArray[np.float32],
+    collider_faces: NDArray[np.int32],
+    start: NDArray[Any],
+    faces: NDArray[Any],
+    panel: NDArray[np.float64],
+    stiffness_scale: NDArray[np.float64] | None,
+    fabric: Fabric,
+    device: str = "cpu",
+) -> ClothScene:
+    """Build the cloth (`start` positions, `faces`, per-corner 2-D rest
+    shape `panel` (F, 3, 2), stretch stiffness scaled per face) over a
+    static collider, under gravity (-z), on `device`."""
+    wp, newton, style3d = simulator()
+    builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
+    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
+    shape = builder.default_shape_cfg.copy()
+    shape.ke, shape.kd, shape.mu = fabric.contact_ke, fabric.contact_kd, fabric.friction
+    collider = newton.Mesh(
+        np.ascontiguousarray(collider_vertices, np.float32),
+        np.ascontiguousarray(collider_faces, np.int32).ravel(),
+    )
+    builder.add_shape_mesh(body=-1, mesh=collider, cfg=shape)
+    base = np.array(fabric.stretch, dtype=np.float64)
+    stretch: Any
+    if stiffness_scale is None:
+        stretch = wp.vec3(*base)
+    else:
+        stretch = [wp.vec3(*(base * s)) for s in np.asarray(stiffness_scale, dtype=np.float64)]
+    style3d.add_cloth_mesh(
+        builder,
+        pos=wp.vec3(0.0, 0.0, 0.0),
+        rot=wp.quat_identity(),
+        vel=wp.vec3(0.0, 0.0, 0.0),
+        vertices=np.asarray(start, dtype=np.float64).tolist(),
+        indices=np.asarray(faces).ravel().tolist(),
+        density=fabric.density,
+        panel_verts=np.asarray(panel).reshape(-1, 2).tolist(),
+        panel_indices=list(range(3 * len(faces))),
+        tri_aniso_ke=stretch,
+        edge_aniso_ke=wp.vec3(fabric.bending, fabric.bending, fabric.bending),
+        particle_radius=fabric.particle_radius,
+    )
+    model = builder.finalize(device=device)
+    model.soft_contact_ke = fabric.contact_ke
+    model.soft_contact_kd = fabric.contact_kd
+    model.soft_contact_mu = fabric.friction
+    config = newton.solvers.SolverStyle3D.Config(
+        iterations=fabric.iterations, linear_iterations=fabric.linear_iterations
+    )
+    solver = newton.solvers.SolverStyle3D(model=model, config=config)
+    pipeline = newton.CollisionPipeline(model, soft_contact_gap=fabric.contact_margin)
+    return ClothScene(
+        model=model,
+        solver=solver,
+        current=model.state(),
+        following=model.state(),
+        control=model.control(),
+        pipeline=pipeline,
+        contacts=pipeline.contacts(),
+    )
+
+
 def drape(
     collider_vertices: NDArray[np.float32],
     collider_faces: NDArray[np.int32],
@@ -123,61 +247,21 @@ def drape(
             (an elastic waistband), or None.
     """
     started = time.perf_counter()
-    wp, newton, style3d = simulator()
-    builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
-    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
-    shape = builder.default_shape_cfg.copy()
-    shape.ke, shape.kd, shape.mu = settings.contact_ke, settings.contact_kd, settings.friction
-    collider = newton.Mesh(
-        np.ascontiguousarray(collider_vertices, np.float32),
-        np.ascontiguousarray(collider_faces, np.int32).ravel(),
+    scene = cloth_scene(
+        collider_vertices, collider_faces, start, faces, panel, stiffness_scale, settings
     )
-    builder.add_shape_mesh(body=-1, mesh=collider, cfg=shape)
-    base = np.array(settings.stretch, dtype=np.float64)
-    if stiffness_scale is None:
-        stretch: Any = wp.vec3(*base)
-    else:
-        stretch = [wp.vec3(*(base * s)) for s in np.asarray(stiffness_scale, dtype=np.float64)]
-    style3d.add_cloth_mesh(
-        builder,
-        pos=wp.vec3(0.0, 0.0, 0.0),
-        rot=wp.quat_identity(),
-        vel=wp.vec3(0.0, 0.0, 0.0),
-        vertices=np.asarray(start, dtype=np.float64).tolist(),
-        indices=np.asarray(faces).ravel().tolist(),
-        density=settings.density,
-        panel_verts=panel.reshape(-1, 2).tolist(),
-        panel_indices=list(range(3 * len(faces))),
-        tri_aniso_ke=stretch,
-        edge_aniso_ke=wp.vec3(settings.bending, settings.bending, settings.bending),
-        particle_radius=settings.particle_radius,
-    )
-    model = builder.finalize(device="cpu")
-    model.soft_contact_ke = settings.contact_ke
-    model.soft_contact_kd = settings.contact_kd
-    model.soft_contact_mu = settings.friction
-    config = newton.solvers.SolverStyle3D.Config(
-        iterations=settings.iterations, linear_iterations=settings.linear_iterations
-    )
-    solver = newton.solvers.SolverStyle3D(model=model, config=config)
-    current, following = model.state(), model.state()
-    control = model.control()
-    pipeline = newton.CollisionPipeline(model, soft_contact_gap=settings.contact_margin)
-    contacts = pipeline.contacts()
     history = []
     speed = float("inf")
     frame = 0
     for frame in range(1, settings.frames + 1):
-        pipeline.collide(current, contacts)
-        solver.step(current, following, control, contacts, settings.dt)
-        current, following = following, current
+        scene.step(settings.dt)
         if frame % 5 == 0 or frame == settings.frames:
-            speed = float(np.percentile(np.linalg.norm(current.particle_qd.numpy(), axis=1), 99))
+            speed = scene.p99_speed()
             history.append(speed)
             if speed < settings.settle_speed and frame >= settings.frames // 3:
                 break
     return DrapeResult(
-        vertices=current.particle_q.numpy().astype(np.float32),
+        vertices=scene.current.particle_q.numpy().astype(np.float32),
         frames=frame,
         settled=speed < settings.settle_speed,
         p99_speed=speed,

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sizer.data.synth.drape import simulator
+from sizer.data.synth.drape import cloth_scene
 from sizer.geometry import MeshBVH, vertex_normals
 
 __all__ = ["SEWING", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
@@ -131,55 +131,11 @@ def simulate_sewing(
         held: vertices held in place while the seams close (a waistband).
         device: "cpu" or a warp CUDA device ("cuda", "cuda:0").
     """
-    wp, newton, style3d = simulator()
-    builder = newton.ModelBuilder(gravity=(0.0, 0.0, -9.81), up_axis=newton.Axis.Z)
-    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
-    shape = builder.default_shape_cfg.copy()
-    shape.ke, shape.kd, shape.mu = settings.contact_ke, settings.contact_kd, settings.friction
-    collider = newton.Mesh(
-        np.ascontiguousarray(collider_vertices, np.float32),
-        np.ascontiguousarray(collider_faces, np.int32).ravel(),
+    scene = cloth_scene(
+        collider_vertices, collider_faces, start, faces, rest, stiffness_scale, settings, device
     )
-    builder.add_shape_mesh(body=-1, mesh=collider, cfg=shape)
-    base = np.array(settings.stretch, dtype=np.float64)
-    stretch: Any
-    if stiffness_scale is None:
-        stretch = wp.vec3(*base)
-    else:
-        stretch = [wp.vec3(*(base * s)) for s in np.asarray(stiffness_scale, dtype=np.float64)]
-    style3d.add_cloth_mesh(
-        builder,
-        pos=wp.vec3(0.0, 0.0, 0.0),
-        rot=wp.quat_identity(),
-        vel=wp.vec3(0.0, 0.0, 0.0),
-        vertices=np.asarray(start, dtype=np.float64).tolist(),
-        indices=np.asarray(faces).ravel().tolist(),
-        density=settings.density,
-        panel_verts=np.asarray(rest).reshape(-1, 2).tolist(),
-        panel_indices=list(range(3 * len(faces))),
-        tri_aniso_ke=stretch,
-        edge_aniso_ke=wp.vec3(settings.bending, settings.bending, settings.bending),
-        particle_radius=settings.particle_radius,
-    )
-    model = builder.finalize(device=device)
-    model.soft_contact_ke = settings.contact_ke
-    model.soft_contact_kd = settings.contact_kd
-    model.soft_contact_mu = settings.friction
-    config = newton.solvers.SolverStyle3D.Config(
-        iterations=settings.iterations, linear_iterations=settings.linear_iterations
-    )
-    solver = newton.solvers.SolverStyle3D(model=model, config=config)
-    current, following = model.state(), model.state()
-    control = model.control()
-    pipeline = newton.CollisionPipeline(model, soft_contact_gap=settings.contact_margin)
-    contacts = pipeline.contacts()
+    model, solver = scene.model, scene.solver
     masses = model.particle_mass.numpy()
-
-    def step(dt: float) -> None:
-        nonlocal current, following
-        pipeline.collide(current, contacts)
-        solver.step(current, following, control, contacts, dt)
-        current, following = following, current
 
     started = time.perf_counter()
     model.set_gravity((0.0, 0.0, 0.0))
@@ -189,33 +145,31 @@ def simulate_sewing(
         pinned[held] = 0.0
         model.particle_mass.assign(pinned)
     for _ in range(settings.closing_steps):
-        step(settings.closing_dt)
-        velocity = current.particle_qd.numpy()
+        scene.step(settings.closing_dt)
+        velocity = scene.current.particle_qd.numpy()
         speed = np.linalg.norm(velocity, axis=1)
         fast = speed > settings.closing_speed
         if fast.any():
             velocity[fast] *= (settings.closing_speed / speed[fast])[:, None]
-            current.particle_qd.assign(velocity)
+            scene.current.particle_qd.assign(velocity)
     closing_seconds = time.perf_counter() - started
     model.particle_mass.assign(masses)
     solver.config.iterations = settings.iterations
-    current.particle_qd.zero_()
+    scene.current.particle_qd.zero_()
     model.set_gravity((0.0, 0.0, -9.81))
     started = time.perf_counter()
     history: list[float] = []
     speed_p99 = float("inf")
     frame = 0
     for frame in range(1, settings.settle_frames + 1):
-        step(settings.settle_dt)
+        scene.step(settings.settle_dt)
         if frame % 5 == 0 or frame == settings.settle_frames:
-            speed_p99 = float(
-                np.percentile(np.linalg.norm(current.particle_qd.numpy(), axis=1), 99)
-            )
+            speed_p99 = scene.p99_speed()
             history.append(speed_p99)
             if speed_p99 < settings.settle_speed and frame >= settings.min_settle_frames:
                 break
     return SewingResult(
-        vertices=current.particle_q.numpy().astype(np.float32),
+        vertices=scene.current.particle_q.numpy().astype(np.float32),
         settled=speed_p99 < settings.settle_speed,
         p99_speed=speed_p99,
         closing_seconds=closing_seconds,
