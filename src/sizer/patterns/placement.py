@@ -305,9 +305,11 @@ def _pants(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
     }
 
     def leg_girth(y: NDArray[np.float64]) -> NDArray[np.float64]:
-        girth: NDArray[np.float64] = np.interp(
-            y, [0.0, knee_y, inseam], [m["leg_opening"], m["knee"], m["thigh"]]
-        )
+        if "knee" in m:  # trousers; shorts end above the knee
+            heights, girths = [0.0, knee_y, inseam], [m["leg_opening"], m["knee"], m["thigh"]]
+        else:
+            heights, girths = [0.0, inseam], [m["leg_opening"], m["thigh"]]
+        girth: NDArray[np.float64] = np.interp(y, heights, girths)
         return girth
 
     def panel_placement(name: str) -> Placement:
@@ -360,7 +362,7 @@ def _pants(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
     return {name: panel_placement(name) for name in pattern.panels}
 
 
-_PLACERS = {"t-shirt": _t_shirt, "pants": _pants}
+_PLACERS = {"t-shirt": _t_shirt, "pants": _pants, "shorts": _pants}
 
 
 def place(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:

@@ -15,7 +15,7 @@ import numpy as np
 from sizer.patterns.panel import Edge, Panel, Pattern, Seam
 from sizer.patterns.sizes import garment_measurements
 
-__all__ = ["LEG_LENGTHS", "PROGRAMS", "leg_length_for", "pants", "pattern", "t_shirt"]
+__all__ = ["LEG_LENGTHS", "PROGRAMS", "leg_length_for", "pants", "pattern", "shorts", "t_shirt"]
 
 # Trousers come in leg lengths as well as sizes (inseam change, m), as
 # shops sell them (W32/L30): a shopper picks the one nearest their inseam.
@@ -137,8 +137,10 @@ def _leg_panel(m: dict[str, float], front: bool) -> Panel:
     knee_y = 0.45 * inseam
     thigh = m["thigh"] / 2 + 2 * offset
     centre = -extension + thigh / 2
-    knee = m["knee"] / 4 + offset
     opening = m["leg_opening"] / 4 + offset
+    # Trousers pass the knee; shorts end above it.
+    knee = [] if "knee" not in m else [(centre + m["knee"] / 4 + offset, knee_y)]
+    inner_knee = [(2 * centre - x, y) for x, y in knee]
     return Panel(
         "leg",
         (
@@ -146,7 +148,7 @@ def _leg_panel(m: dict[str, float], front: bool) -> Panel:
             Edge.polyline(
                 "side",
                 (centre + opening, 0.0),
-                (centre + knee, knee_y),
+                *knee,
                 (-extension + thigh, inseam),
                 (hip, hip_y),
                 (waist, top),
@@ -159,9 +161,7 @@ def _leg_panel(m: dict[str, float], front: bool) -> Panel:
                 (-0.4 * extension, inseam),
                 (-extension, inseam),
             ),
-            Edge.polyline(
-                "inseam", (-extension, inseam), (centre - knee, knee_y), (centre - opening, 0.0)
-            ),
+            Edge.polyline("inseam", (-extension, inseam), *inner_knee, (centre - opening, 0.0)),
         ),
     )
 
@@ -182,6 +182,16 @@ def pants(size: str, leg: str = "regular") -> Pattern:
         raise ValueError(f"leg: expected one of {list(LEG_LENGTHS)}, got {leg!r}")
     m = garment_measurements("pants", size)
     m["inseam"] += LEG_LENGTHS[leg]
+    return _legwear("pants", m)
+
+
+def shorts(size: str) -> Pattern:
+    """Shorts to mid-thigh: the trousers' four panels and six seams, cut
+    above the knee."""
+    return _legwear("shorts", garment_measurements("shorts", size))
+
+
+def _legwear(name: str, m: dict[str, float]) -> Pattern:
     front, back = _leg_panel(m, front=True), _leg_panel(m, front=False)
     panels = {
         "front_left": front.renamed("front_left"),
@@ -197,10 +207,10 @@ def pants(size: str, leg: str = "regular") -> Pattern:
         Seam("front_left", "inseam", "back_left", "inseam"),
         Seam("back_right", "inseam", "front_right", "inseam"),
     )
-    return Pattern("pants", panels, seams, meta=m)
+    return Pattern(name, panels, seams, meta=m)
 
 
-PROGRAMS: dict[str, Callable[..., Pattern]] = {"t-shirt": t_shirt, "pants": pants}
+PROGRAMS: dict[str, Callable[..., Pattern]] = {"t-shirt": t_shirt, "pants": pants, "shorts": shorts}
 
 
 def pattern(garment_class: str, size: str, **design: str) -> Pattern:

@@ -37,6 +37,10 @@ nearest its hip + 4 cm (trousers).
 | leg opening | 40.5 | 42 | 43.5 | 45 | 1.5 |
 | front rise | 26 | 27 | 28 | 29 | 1 |
 | inseam | 75 | 76 | 77 | 78 | 1 |
+
+Shorts share the trousers' waist, hip, thigh and rise; their leg opening
+is 57 / 60 / 63 / 66 cm (grade 3) and their inseam 19.5 / 20 / 20.5 /
+21 cm (grade 0.5).
 """
 
 from __future__ import annotations
@@ -123,6 +127,26 @@ SIZE_TABLES = {
             "leg_opening": 1.5,
             "rise": 1.0,
             "inseam": 1.0,
+        },
+        chart=("hip", "hip", 4.0),
+    ),
+    # The trousers' table above the knee; the leg opening at mid-thigh.
+    "shorts": SizeTable(
+        base={
+            "waist": 80.0,
+            "hip": 104.0,
+            "thigh": 64.0,
+            "leg_opening": 60.0,
+            "rise": 27.0,
+            "inseam": 20.0,
+        },
+        grade={
+            "waist": 6.0,
+            "hip": 6.0,
+            "thigh": 3.5,
+            "leg_opening": 3.0,
+            "rise": 1.0,
+            "inseam": 0.5,
         },
         chart=("hip", "hip", 4.0),
     ),

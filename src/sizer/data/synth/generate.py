@@ -117,8 +117,8 @@ PRESETS = {
         sizes=(2, 3),
         test_subjects=0.1,
         test_sizes=0.25,
-        # Generator v2 has garment programs for the t-shirt and trousers
-        # only so far; the full preset stays on v1 until all ten sew.
+        # Generator v2 has garment programs for the t-shirt, trousers and
+        # shorts only so far; the full preset stays on v1 until all ten sew.
         version="1",
     ),
 }
