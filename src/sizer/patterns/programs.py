@@ -139,8 +139,9 @@ def _leg_panel(m: dict[str, float], front: bool) -> Panel:
     centre = -extension + thigh / 2
     opening = m["leg_opening"] / 4 + offset
     # Trousers pass the knee; shorts end above it.
-    knee = [] if "knee" not in m else [(centre + m["knee"] / 4 + offset, knee_y)]
-    inner_knee = [(2 * centre - x, y) for x, y in knee]
+    half_knee = [m["knee"] / 4 + offset] if "knee" in m else []
+    knee = [(centre + half, knee_y) for half in half_knee]
+    inner_knee = [(centre - half, knee_y) for half in half_knee]
     return Panel(
         "leg",
         (
