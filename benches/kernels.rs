@@ -1,5 +1,5 @@
 //! Criterion benches for every kernel of the Rust core, on the workloads of
-//! DESIGN §7: an SMPL-sized body surrogate (6,890 v / 13,776 f), 7,000 query
+//! the README's benchmark table: an SMPL-sized body surrogate (6,890 v / 13,776 f), 7,000 query
 //! points 0-30 mm off it, 64 body/query pairs, gather-sum at m = 7,000,
 //! n = 6,890, K = 50, and a 300k-vertex OBJ.
 

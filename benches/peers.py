@@ -2,7 +2,7 @@
 
 Runs every contender of a workload in turn, `--repeats` rounds (interleaved,
 so drift in machine speed hits all alike), and prints the median time of
-each and its ratio to ours as a Markdown table. Workloads follow DESIGN §7:
+each and its ratio to ours as a Markdown table. The workloads (the README's table):
 an SMPL-sized body surrogate (6,890 v / 13,776 f), 7,000 queries 0-30 mm off
 its surface, 64 such pairs, gather-sum at m = 7,000, n = 6,890, K = 50, and a
 300k-vertex OBJ. A peer that is not installed is skipped with a note.

@@ -43,7 +43,7 @@ __all__ = [
     "visible_skin",
 ]
 
-EDGE_LENGTH = 0.012  # m, the remeshing target (DESIGN §5: ~12 mm worked)
+EDGE_LENGTH = 0.012  # m, the remeshing target: an even edge drapes without snagging
 # Precomputed templates of the default body (training/build_templates.py).
 SHIPPED_TEMPLATES = "default_templates.npz"
 NEIGHBOURHOOD = 50  # |𝒩_i|, paper §4.5

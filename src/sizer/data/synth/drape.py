@@ -1,5 +1,5 @@
 """Draping a garment on a static body with newton's Style3D cloth solver
-(on the CPU), following the settings measured in DESIGN §5.
+(on the CPU), with the settings measured in docs/dataset.md (generator v1).
 
 Style3D takes each triangle's rest shape in 2-D ("panel" coordinates): here
 every triangle of the body-fitted template, flattened in its own plane with
@@ -32,7 +32,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class DrapeSettings:
-    """Simulation settings (SI units). Defaults are DESIGN §5's fast ones."""
+    """Simulation settings (SI units). Defaults are generator v1's fast ones."""
 
     dt: float = 1.0 / 15
     frames: int = 45

@@ -21,7 +21,7 @@ from sizer.geometry import MeshBVH, surface_area, vertex_normals
 
 __all__ = ["GarmentStats", "Outfit", "dress"]
 
-START_OFFSET = 0.006  # m out along the normals (DESIGN §5)
+START_OFFSET = 0.006  # m out along the normals (docs/dataset.md, generator v1)
 WAISTBAND = 0.05  # m below the waist loop
 WAISTBAND_GIRTH = 0.92  # of the body-fitted girth
 WAISTBAND_STIFFNESS = 5.0
@@ -133,7 +133,7 @@ def _drape_one(
     girth = np.full(len(faces), girth_scale)
     stiffness = None
     if tpl.layer == "lower":
-        # An elastic waistband holds lower garments up (DESIGN §5).
+        # An elastic waistband holds lower garments up (docs/dataset.md).
         waist_height = float(heights[tpl.boundaries["waist"]].mean())
         band = heights[faces].mean(axis=1) > waist_height - WAISTBAND
         girth[band] = WAISTBAND_GIRTH
