@@ -19,7 +19,7 @@ from sizer.data.synth.scan import scan_like
 from sizer.garments import GarmentTemplate, garment_vertices, template
 from sizer.geometry import MeshBVH, surface_area, vertex_normals
 
-__all__ = ["GarmentStats", "Outfit", "dress"]
+__all__ = ["GarmentStats", "Outfit", "dress", "personal_details", "subject"]
 
 START_OFFSET = 0.006  # m out along the normals (docs/dataset.md, generator v1)
 WAISTBAND = 0.05  # m below the waist loop
@@ -235,16 +235,16 @@ def _outermost(
     return registration
 
 
-def dress(
-    body: BodyModel, outfit: Outfit, settings: DrapeSettings = FAST, scan: bool = False
-) -> tuple[dict[str, NDArray[Any]], list[GarmentStats]]:
-    """Drape the outfit on the subject (lower garment first, then the upper
-    one over the body and the lower garment) and build the sample arrays;
-    with `scan`, also a scan-like mesh of the clothed surface.
+def subject(
+    body: BodyModel, outfit: Outfit
+) -> tuple[torch.Tensor, torch.Tensor, NDArray[np.float64], NDArray[np.float64], NDArray[np.int32]]:
+    """Check an outfit against its body model and pose the subject's smooth
+    body: (betas (1, S), pose (1, J, 3)) as tensors, vertices (V, 3) and
+    joints (J, 3) as float64 arrays, faces (F, 3) int32.
 
     Raises:
-        ValueError: an outfit with two garments of one layer, or a body
-            model whose region labels have no head (personal detail needs it).
+        ValueError: two garments of one layer, or a body model whose region
+            labels have no head (personal detail needs it).
     """
     if not (body.region_labels == REGIONS.index("head")).any():
         raise ValueError(
@@ -263,6 +263,21 @@ def dress(
     vertices = smooth.vertices[0].double().cpu().numpy()
     joints = smooth.joints[0].double().cpu().numpy()
     faces = body.faces.cpu().numpy().astype(np.int32)
+    return betas, pose, vertices, joints, faces
+
+
+def dress(
+    body: BodyModel, outfit: Outfit, settings: DrapeSettings = FAST, scan: bool = False
+) -> tuple[dict[str, NDArray[Any]], list[GarmentStats]]:
+    """Drape the outfit on the subject (lower garment first, then the upper
+    one over the body and the lower garment) and build the sample arrays;
+    with `scan`, also a scan-like mesh of the clothed surface.
+
+    Raises:
+        ValueError: an outfit with two garments of one layer, or a body
+            model whose region labels have no head (personal detail needs it).
+    """
+    betas, pose, vertices, joints, faces = subject(body, outfit)
     order = sorted(
         outfit.garments.items(), key=lambda item: template(item[0], body).layer == "upper"
     )

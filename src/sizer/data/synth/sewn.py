@@ -25,7 +25,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import REGIONS, BodyModel
-from sizer.data.synth.outfit import Outfit, personal_details
+from sizer.data.synth.outfit import Outfit, personal_details, subject
 from sizer.data.synth.scan import scan_like
 from sizer.data.synth.sewing import SEWING, SewingSettings, push_out, simulate_sewing
 from sizer.fit import garment_fit
@@ -302,22 +302,11 @@ def dress_sewn(
     surface.
 
     Raises:
-        ValueError: an outfit with two garments of one layer, or a class
-            with no garment program yet.
+        ValueError: an outfit with two garments of one layer, a body model
+            without head labels, or a class with no garment program yet.
     """
+    betas, pose, vertices, joints, faces = subject(body, outfit)
     templates = {name: template(name, body) for name in outfit.garments}
-    layers = [tpl.layer for tpl in templates.values()]
-    if len(layers) != len(set(layers)):
-        raise ValueError(
-            f"outfit {sorted(outfit.garments)}: at most one upper and one lower garment"
-        )
-    betas = torch.tensor(outfit.betas[None], dtype=body.template.dtype)
-    pose = torch.tensor(outfit.pose[None], dtype=body.template.dtype)
-    with torch.no_grad():
-        smooth = body(betas, pose)
-    vertices = smooth.vertices[0].double().cpu().numpy()
-    joints = smooth.joints[0].double().cpu().numpy()
-    faces = body.faces.cpu().numpy().astype(np.int32)
     placement = BodyPlacement.of(vertices, faces, joints, body.joint_names, body.region_labels)
     collider_vertices, collider_faces = vertices.astype(np.float32), faces
     order = sorted(outfit.garments, key=lambda name: templates[name].layer == "upper")
