@@ -5,7 +5,9 @@ python docs/make_figures.py
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -70,55 +72,100 @@ def _placed(points: np.ndarray, turn: bool, shift: np.ndarray) -> np.ndarray:
     return moved
 
 
-def sewn_grid(sizes: tuple[str, ...] = ("S", "XL"), spacing: float = 0.95) -> None:
-    """Generator v2: a t-shirt over trousers sewn in each of `sizes` (the
-    same patterns for everyone) on a slim, an average and a heavy adult;
-    front view above, side view below. Needs the sim extra (about 30 s an
-    outfit)."""
-    from sizer.data.synth import Outfit
-    from sizer.data.synth.sewn import dress_sewn
+# Every class once: each upper garment over a lower one.
+OUTFITS = (
+    ("t-shirt", "pants"),
+    ("polo", "shorts"),
+    ("shirt", "skirt"),
+    ("dress-shirt", "pants"),
+    ("hoodie", "shorts"),
+    ("vest", "skirt"),
+    ("coat", "pants"),
+)
+
+
+def _drape(
+    job: tuple[int, np.ndarray, str, str, str, Path],
+) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """One outfit sewn and draped, kept in `cache` so a killed run resumes."""
+    index, shape, upper, lower, size, cache = job
+    names = (upper, lower)
+    stored = cache / f"s{index}_{upper}_{lower}_{size}.npz"
+    if not stored.is_file():
+        os.environ["RAYON_NUM_THREADS"] = "1"
+        torch.set_num_threads(1)
+        from sizer.data.synth import Outfit
+        from sizer.data.synth.sewn import dress_sewn
+
+        model = body.load("default")
+        outfit = Outfit(
+            f"s{index}", shape, np.zeros((model.num_joints, 3)), {upper: size, lower: size}, index
+        )
+        arrays, _ = dress_sewn(model, outfit)
+        keys = ["body"] + [f"raw/{n}/{part}" for n in names for part in ("vertices", "faces")]
+        partial = stored.with_suffix(".tmp.npz")
+        kept: dict[str, Any] = {key.replace("/", "."): arrays[key] for key in keys}
+        np.savez(partial, **kept)
+        partial.replace(stored)
+    with np.load(stored) as arrays:
+        return arrays["body"], {
+            name: (arrays[f"raw.{name}.vertices"], arrays[f"raw.{name}.faces"]) for name in names
+        }
+
+
+def sewn_grid(
+    sizes: tuple[str, ...] = ("S", "XL"), spacing: float = 0.95, workers: int = 2
+) -> None:
+    """Generator v2: every class sewn in each of `sizes` (the same patterns
+    for everyone) on a slim, an average and a heavy adult, one outfit per
+    row. Needs the sim extra (about a minute an outfit and worker); the
+    drapes are kept in $SIZER_FIGURE_CACHE (default: a temporary folder;
+    delete it after changing the generator)."""
+    import multiprocessing
+    import tempfile
+
+    from PIL import Image, ImageDraw
 
     model = body.load("default")
     betas = spread_of_shapes(model, 3).double().numpy()
     faces = model.faces.numpy()
-    rows: dict[str, list[viz.Layer]] = {"front": [], "side": []}
-    column = 0
-    for index, shape in enumerate(betas):
-        for size in sizes:
-            outfit = Outfit(
-                f"s{index}",
-                shape,
-                np.zeros((model.num_joints, 3)),
-                {"t-shirt": size, "pants": size},
-                index,
-            )
-            arrays, _ = dress_sewn(model, outfit)
+    cache = Path(os.environ.get("SIZER_FIGURE_CACHE", Path(tempfile.gettempdir()) / "sewn_grid"))
+    cache.mkdir(parents=True, exist_ok=True)
+    jobs = [
+        (index, shape, upper, lower, size, cache)
+        for upper, lower in OUTFITS
+        for index, shape in enumerate(betas)
+        for size in sizes
+    ]
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        drapes = pool.map(_drape, jobs)
+    rows = []
+    per_row = len(betas) * len(sizes)
+    for row, (upper, lower) in enumerate(OUTFITS):
+        layers = []
+        for column in range(per_row):
+            body_vertices, garments_draped = drapes[row * per_row + column]
             shift = np.array([column * spacing, 0.0, 0.0])
-            for view in ("front", "side"):
-                turn = view == "side"
-                rows[view].append(viz.Layer(_placed(arrays["body"], turn, shift), faces, SKIN))
-                for name, layer in (("pants", "lower"), ("t-shirt", "upper")):
-                    rows[view].append(
-                        viz.Layer(
-                            _placed(arrays[f"raw/{name}/vertices"], turn, shift),
-                            arrays[f"raw/{name}/faces"],
-                            CLOTH[layer],
-                        )
-                    )
-            column += 1
-    images = [viz.render(rows[view], "front", size=1600) for view in ("front", "side")]
-    cropped = []
-    for image in images:
+            layers.append(viz.Layer(body_vertices + shift, faces, SKIN))
+            for name, layer in ((lower, "lower"), (upper, "upper")):
+                vertices, garment_faces = garments_draped[name]
+                layers.append(viz.Layer(vertices + shift, garment_faces, CLOTH[layer]))
+        image = viz.render(layers, "front", size=1400)
         pixels = np.asarray(image)
         used = np.argwhere((pixels != 255).any(axis=2))
-        (top, left), (bottom, right) = used.min(0) - 10, used.max(0) + 10
-        cropped.append(image.crop((left, top, right, bottom)))
-    from PIL import Image
-
-    width = max(image.width for image in cropped)
-    sheet = Image.new("RGB", (width, sum(image.height for image in cropped)), "white")
-    top = 0
-    for image in cropped:
+        (top, left), (bottom, right) = used.min(0) - 8, used.max(0) + 8
+        image = image.crop((left, top, right, bottom))
+        ImageDraw.Draw(image).text((6, 4), f"{upper} over {lower}", fill=(0, 0, 0))
+        rows.append(image)
+    width = max(image.width for image in rows)
+    header = 18
+    sheet = Image.new("RGB", (width, header + sum(image.height for image in rows)), "white")
+    draw = ImageDraw.Draw(sheet)
+    for column in range(per_row):
+        shape, size = ("slim", "average", "heavy")[column // len(sizes)], sizes[column % len(sizes)]
+        draw.text((int((column + 0.4) * width / per_row), 3), f"{shape} {size}", fill=(0, 0, 0))
+    top = header
+    for image in rows:
         sheet.paste(image, (0, top))
         top += image.height
     sheet.save(OUT / "sewn_sizes.png")

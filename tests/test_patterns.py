@@ -173,3 +173,107 @@ def test_placement_starts_seams_close_and_wraps_the_body() -> None:
             closest[faces] = stacked[pick, np.arange(faces.sum())]
         outward = np.einsum("fc,fc->f", normals, centroid - closest) > 0
         assert outward.mean() > 0.95, (garment_class, outward.mean())  # a flipped panel: < 0.1
+
+
+def test_designs_change_the_size_table_as_documented() -> None:
+    from sizer.patterns.design import Design, draw
+
+    def chest(p: Pattern) -> float:
+        return sum(np.ptp(p.panels[name].outline()[:, 0]) for name in ("front", "back"))
+
+    slim, regular, loose = (
+        pattern("polo", "M", Design(fit=f)) for f in ("slim", "regular", "loose")
+    )
+    assert chest(slim) == pytest.approx(chest(regular) - 0.04)
+    assert chest(loose) == pytest.approx(chest(regular) + 0.06)
+    # A design keeps the grade: slim L is regular L less the same 4 cm.
+    assert chest(pattern("polo", "L", Design(fit="slim"))) == pytest.approx(chest(slim) + 0.08)
+    longer = pattern("coat", "M", Design(length=3.0))
+    height = np.ptp(longer.panels["back"].outline()[:, 1])
+    assert height == pytest.approx(
+        np.ptp(pattern("coat", "M").panels["back"].outline()[:, 1]) + 0.03
+    )
+    flared = pattern("skirt", "M", Design(flare=1.5)).meta
+    table = SIZE_TABLES["skirt"].at("M")
+    assert flared["hem"] == pytest.approx(table["hip"] + 1.5 * (table["hem"] - table["hip"]))
+    with pytest.raises(ValueError, match="fit"):
+        Design(fit="baggy")
+    # Every drawn design still drafts, sews and closes (seams within 4 %).
+    rng = np.random.default_rng(0)
+    for garment_class in PROGRAMS:
+        for _ in range(3):
+            design = draw(garment_class, rng)
+            for size in ("S", "XL"):
+                p = pattern(garment_class, size, design)
+                mesh = sew(p, flat(p), spacing=0.03)
+                _, undirected = boundary_edges(mesh.faces)
+                assert set(undirected.values()) <= {1, 2}
+
+
+def test_cloth_is_drawn_within_its_kind() -> None:
+    from sizer.data.synth.fabric import FABRICS, draw_cloth, with_cloth
+    from sizer.data.synth.sewing import SEWING
+    from sizer.garments import GARMENT_CLASSES
+
+    assert set(FABRICS) == set(GARMENT_CLASSES)
+    rng = np.random.default_rng(1)
+    for garment_class, fabric in FABRICS.items():
+        for _ in range(20):
+            cloth = draw_cloth(garment_class, rng)
+            assert fabric.stretch[0] <= cloth.stretch <= fabric.stretch[1]
+            assert fabric.bending[0] * 0.99 <= cloth.bending <= fabric.bending[1] * 1.01
+            assert fabric.density[0] <= cloth.density <= fabric.density[1]
+    knit, woven = FABRICS["t-shirt"], FABRICS["shirt"]
+    assert knit.kind == "knit" and woven.kind == "woven"  # noqa: PT018
+    assert knit.stretch[1] < woven.stretch[0]  # knits give more
+    settings = with_cloth(SEWING, draw_cloth("coat", rng))
+    assert settings.density >= 0.3
+    assert settings.stretch[2] == pytest.approx(0.3 * settings.stretch[0])
+
+
+def boundary_loops(faces: NDArray) -> int:
+    """How many closed boundary loops a mesh has (its openings)."""
+    directed, undirected = boundary_edges(faces)
+    border = [edge for edge, count in directed.items() if undirected[tuple(sorted(edge))] == 1]
+    following = dict(border)
+    loops, seen = 0, set()
+    for start in following:
+        if start in seen:
+            continue
+        loops += 1
+        vertex = start
+        while vertex not in seen:
+            seen.add(vertex)
+            vertex = following[vertex]
+    return loops
+
+
+@pytest.mark.parametrize(
+    ("garment_class", "openings"),
+    [
+        ("t-shirt", 4),  # hem, neck, two sleeve ends
+        ("polo", 4),  # the neck runs over the collar, its open front and the placket
+        ("shirt", 4),
+        ("dress-shirt", 4),
+        ("hoodie", 4),  # hem, the hood's face, two cuffs
+        ("vest", 4),  # hem, neck, two armholes
+        ("coat", 4),
+        ("pants", 3),  # waist, two hems
+        ("shorts", 3),
+        ("skirt", 2),  # waist, hem
+    ],
+)
+def test_each_class_has_the_openings_of_its_kind(garment_class: str, openings: int) -> None:
+    p = pattern(garment_class, "M")
+    mesh = sew(p, flat(p), spacing=0.02)
+    assert boundary_loops(mesh.faces) == openings
+    # Parts sewn into a class are where the class has them.
+    parts = {
+        "polo": {"collar", "placket"},
+        "shirt": {"collar", "cuff_left", "cuff_right"},
+        "hoodie": {"hood_left", "hood_right", "cuff_left", "cuff_right"},
+        "skirt": {"band_front", "band_back"},
+    }
+    assert parts.get(garment_class, set()) <= set(p.panels)
+    if garment_class == "vest":
+        assert not any(name.startswith("sleeve") for name in p.panels)

@@ -98,3 +98,76 @@ def test_the_drape_runs_on_cuda_like_on_the_cpu() -> None:
     assert gpu.settled
     assert gpu.fit["ease"]["waist"] == pytest.approx(cpu.fit["ease"]["waist"], abs=2.0)
     assert gpu.area == pytest.approx(cpu.area, rel=0.03)
+
+
+@pytest.fixture(scope="module")
+def slim_adult() -> tuple:
+    """The body model and the sampled adult with the smallest volume of 16."""
+    pytest.importorskip("newton")
+    import torch
+
+    from sizer import body
+
+    model = body.load()
+    betas = model.sample_betas(16, seed=3)
+    with torch.no_grad():
+        vertices = model(betas=betas).vertices
+    corners = vertices[:, model.faces]  # (B, F, 3, 3)
+    volume = torch.einsum(
+        "bfc,bfc->b", corners[:, :, 0], torch.linalg.cross(corners[:, :, 1], corners[:, :, 2])
+    )
+    return model, betas[int(torch.argmin(volume))].double().numpy()
+
+
+# The tiny preset drapes the t-shirt and trousers; these are the others.
+OTHER_CLASSES = ("polo", "shirt", "dress-shirt", "hoodie", "vest", "coat", "shorts", "skirt")
+
+
+@pytest.mark.parametrize("garment_class", OTHER_CLASSES)
+def test_every_class_sews_and_drapes_on_a_slim_adult(slim_adult: tuple, garment_class: str) -> None:
+    import dataclasses
+
+    from scipy.spatial import ConvexHull
+
+    from sizer.body import measure
+    from sizer.data.synth import Outfit
+    from sizer.data.synth.sewing import SEWING
+    from sizer.data.synth.sewn import dress_sewn
+    from sizer.geometry import signed_distances
+
+    model, betas = slim_adult
+    coarse = dataclasses.replace(SEWING, spacing=0.03)  # a quarter of the vertices
+    outfit = Outfit("s", betas, np.zeros((model.num_joints, 3)), {garment_class: "M"}, 0)
+    arrays, (stats,) = dress_sewn(model, outfit, coarse)
+    garment = arrays[f"raw/{garment_class}/vertices"].astype(np.float64)
+    faces = arrays[f"raw/{garment_class}/faces"]
+    import torch
+
+    with torch.no_grad():  # the body it was draped on (A-pose, no personal details)
+        out = model(betas=torch.tensor(betas[None], dtype=model.template.dtype))
+    body_vertices = out.vertices[0].double().numpy()
+    # At rest, or nearly: a hood or a skirt can still sway at the frame limit.
+    assert stats.settled or stats.p99_speed < 0.05
+    inside = signed_distances(body_vertices, model.faces.numpy(), garment) < -0.001
+    assert inside.mean() < 0.005
+    assert stats.p99_stretch < 1.35
+    # On the body where the class is worn, looser than the skin there: the
+    # convex hull of the garment's horizontal band around the landmark.
+    m = measure(out.vertices[0], model.faces, out.joints[0], model.joint_names, model.region_labels)
+    lower = garment_class in ("shorts", "skirt")
+    height = m.landmarks.hip if lower else m.landmarks.chest
+    up = m.landmarks.up
+    band = np.abs(garment @ up - height) < 0.01
+    torso = band & (np.abs((garment - out.joints[0][0].numpy()) @ m.landmarks.right) < 0.2)
+    flat = garment[torso] - np.outer(garment[torso] @ up, up)
+    basis = np.linalg.svd(flat - flat.mean(0))[2][:2]  # the horizontal plane
+    perimeter = ConvexHull(
+        (flat - flat.mean(0)) @ basis.T
+    ).area  # a 2-D hull's "area" is its perimeter
+    skin = (m.hip if lower else m.chest) / 100
+    assert perimeter > skin
+    assert len(faces) > 0
+    assert stats.drape_to_registration < 0.03
+    if garment_class == "hoodie":  # the hood is pushed back: none of it round the head
+        neck = out.joints[0][model.joint_names.index("neck")].numpy()
+        assert (garment @ up > neck @ up + 0.1).mean() < 0.01

@@ -29,7 +29,8 @@ ROOT = Path(__file__).parents[1]
         ("parser", "pants", 8, 1.0),
         ("parser", "body", 8, 1.0),
         # On the tiny preset's four sewn training samples the smoke SizerNet
-        # moves slowly (loss -4 % in 20 epochs, -8 % in 40, steadily).
+        # moves slowly and noisily (one batch an epoch): its last five
+        # epochs average 3-5 % below its first five.
         ("sizer", "t-shirt", 20, 0.97),
         ("poseshape", "", 8, 0.9),
     ],
@@ -49,11 +50,14 @@ def test_training_lowers_the_loss(
     assert [row.epoch for row in train_rows] == list(range(epochs))
     losses = [row.loss for row in train_rows]
     assert losses[-1] < losses[0], losses
-    # ParserNet leaves its exact cut-out start gradually (its softmax branch
-    # learns first); the others move at once.
-    assert losses[-1] < drop * losses[0], losses
     if task == "sizer":
-        assert losses[-5:] == sorted(losses[-5:], reverse=True), losses
+        # A trend, not single epochs: the window means and a fitted slope.
+        assert np.mean(losses[-5:]) < drop * np.mean(losses[:5]), losses
+        assert np.polyfit(np.arange(epochs), losses, 1)[0] < 0, losses
+    else:
+        # ParserNet leaves its exact cut-out start gradually (its softmax
+        # branch learns first); the others move at once.
+        assert losses[-1] < drop * losses[0], losses
     if task == "parser":
         # The schedule (4 + 4 of the 16 steps) has blended W into S.
         assert float(result.model.get_buffer("mix")) == 1.0

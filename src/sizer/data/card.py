@@ -9,7 +9,7 @@ import json
 import os
 import statistics
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from sizer.data.store import SIZES, read_manifest, read_sample
 __all__ = ["DataCard", "data_card"]
 
 STEPS = tuple(itertools.pairwise(SIZES))  # S→M, M→L, L→XL
+OVERSTRETCHED = 3.0  # an edge this many times its rest length: cloth caught on the body
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,12 @@ class DataCard:
         "gap_below_knee" (mm), "inside" (share > 1 mm inside); empty for v1.
     registration_error: class -> mean distances (m) template -> drape and
         drape -> registered template (generator v2).
+    overstretched: garments with an edge over `OVERSTRETCHED` times its
+        rest length (cloth caught on the body).
+    fits: class -> design fit (slim / regular / loose) -> garments
+        (generator v2 with design variation; empty otherwise).
+    cloths: cloth kind (knit / woven) -> garments (generator v2 with
+        cloth variation).
     """
 
     root: str
@@ -65,6 +72,9 @@ class DataCard:
     vertex_step: dict[str, dict[tuple[str, str], float]]
     fit: dict[str, dict[str, dict[str, float]]]
     registration_error: dict[str, tuple[float, float]]
+    overstretched: int = 0
+    fits: dict[str, dict[str, int]] = field(default_factory=dict)
+    cloths: dict[str, int] = field(default_factory=dict)
 
     def to_markdown(self) -> str:
         """The card as Markdown tables."""
@@ -104,6 +114,8 @@ class DataCard:
             f"(in {100 * self.garments_with_penetration:.1f} % of garments; moved back out).",
             f"- Edge stretch: worst edge {self.max_stretch:.2f}× its rest length; "
             f"median 99th percentile {self.p99_stretch:.2f}×.",
+            f"- Garments with an edge over {OVERSTRETCHED:g}× its rest length: "
+            f"{self.overstretched}.",
             f"- Garments that did not settle within the frame limit: {self.unsettled}.",
             f"- Generation time: {seconds} per sample (median, one worker process).",
         ]
@@ -115,6 +127,13 @@ class DataCard:
         ]
         if steps:
             lines.append("- Mean per-vertex change per size step: " + "; ".join(steps) + ".")
+        if self.fits:
+            designs = "; ".join(
+                f"{name} " + ", ".join(f"{fit} {count}" for fit, count in sorted(by_fit.items()))
+                for name, by_fit in sorted(self.fits.items())
+            )
+            cloths = ", ".join(f"{kind} {count}" for kind, count in sorted(self.cloths.items()))
+            lines.append(f"- Designs by fit: {designs}; cloth: {cloths}.")
         if any(self.fit.values()):
             lines += ["", *self._fit_table()]
         return "\n".join(lines) + "\n"
@@ -163,7 +182,9 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
     gaps: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     # (subject, outfit without sizes, class) -> size -> draped area
     areas: dict[tuple[str, tuple[str, ...], str], dict[str, float]] = defaultdict(dict)
-    inside = vertices = with_penetration = garments = unsettled = 0
+    inside = vertices = with_penetration = garments = unsettled = overstretched = 0
+    design_fits: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    cloths: dict[str, int] = defaultdict(int)
     max_stretch = 0.0
     p99_stretch: list[float] = []
     # (subject, outfit without sizes, class) -> size -> garment vertices
@@ -192,6 +213,10 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             with_penetration += stats["fixed"] > 0
             garments += 1
             unsettled += not stats["settled"]
+            overstretched += stats["max_stretch"] > OVERSTRETCHED
+            if stats.get("cloth"):
+                design_fits[name][stats["design"]["fit"]] += 1
+                cloths[stats["cloth"]["kind"]] += 1
             max_stretch = max(max_stretch, stats["max_stretch"])
             p99_stretch.append(stats["p99_stretch"])
     changes: dict[str, dict[tuple[str, str], list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -256,6 +281,9 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             )
             for name, values in registration.items()
         },
+        overstretched=overstretched,
+        fits={name: dict(by_fit) for name, by_fit in design_fits.items()},
+        cloths=dict(cloths),
     )
 
 

@@ -94,6 +94,14 @@ class Edge:
         dense = self._dense()
         return float(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum())
 
+    def at(self, fractions: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Points (T, 2) at `fractions` (T,) of the edge's arc length from
+        its start (clipped to [0, 1])."""
+        dense = self._dense()
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+        wanted = np.clip(np.asarray(fractions, dtype=np.float64), 0.0, 1.0) * arc[-1]
+        return np.stack([np.interp(wanted, arc, dense[:, c]) for c in range(2)], axis=1)
+
     def sample(self, segments: int) -> NDArray[np.float64]:
         """`segments + 1` points (both ends included) evenly spaced along the
         edge by arc length."""

@@ -11,11 +11,28 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import NDArray
 
-from sizer.patterns.panel import Edge, Panel, Pattern, Seam
+from sizer.patterns.design import REGULAR, Design, apply
+from sizer.patterns.panel import Edge, Panel, Pattern, Seam, bezier
 from sizer.patterns.sizes import garment_measurements
 
-__all__ = ["LEG_LENGTHS", "PROGRAMS", "leg_length_for", "pants", "pattern", "shorts", "t_shirt"]
+__all__ = [
+    "LEG_LENGTHS",
+    "PROGRAMS",
+    "coat",
+    "dress_shirt",
+    "hoodie",
+    "leg_length_for",
+    "pants",
+    "pattern",
+    "polo",
+    "shirt",
+    "shorts",
+    "skirt",
+    "t_shirt",
+    "vest",
+]
 
 # Trousers come in leg lengths as well as sizes (inseam change, m), as
 # shops sell them (W32/L30): a shopper picks the one nearest their inseam.
@@ -44,9 +61,16 @@ def _torso_panel(name: str, m: dict[str, float], neck_drop: float, plus_x: str) 
 
     deep = neck_drop / 0.75  # a cubic's middle reaches 3/4 of its controls' drop
     right_armhole = armhole(-1.0)[::-1]
+    if "hip" in m:  # long tops (the coat) are cut over the hip
+        hip, hip_y = m["hip"] / 4, m["hip_height"]
+        side = Edge.polyline(f"side_{plus_x}", (hem, 0.0), (hip, hip_y), (chest, underarm))
+        other = Edge.polyline(f"side_{minus_x}", (-chest, underarm), (-hip, hip_y), (-hem, 0.0))
+    else:
+        side = Edge.line(f"side_{plus_x}", (hem, 0.0), (chest, underarm))
+        other = Edge.line(f"side_{minus_x}", (-chest, underarm), (-hem, 0.0))
     edges = (
         Edge.line("hem", (-hem, 0.0), (hem, 0.0)),
-        Edge.line(f"side_{plus_x}", (hem, 0.0), (chest, underarm)),
+        side,
         Edge.curve(f"armhole_{plus_x}", *armhole(1.0)),
         Edge.line(f"shoulder_{plus_x}", (shoulder, shoulder_y), (neck, length)),
         Edge.curve(
@@ -54,9 +78,116 @@ def _torso_panel(name: str, m: dict[str, float], neck_drop: float, plus_x: str) 
         ),
         Edge.line(f"shoulder_{minus_x}", (-neck, length), (-shoulder, shoulder_y)),
         Edge.curve(f"armhole_{minus_x}", *right_armhole),
-        Edge.line(f"side_{minus_x}", (-chest, underarm), (-hem, 0.0)),
+        other,
     )
     return Panel(name, edges)
+
+
+def _split_cubic(
+    control: NDArray[np.float64], t: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two cubic Bézier control polygons of a cubic cut at `t` (de
+    Casteljau)."""
+    a, b, c, d = control
+    ab, bc, cd = a + t * (b - a), b + t * (c - b), c + t * (d - c)
+    abc, bcd = ab + t * (bc - ab), bc + t * (cd - bc)
+    middle = abc + t * (bcd - abc)
+    return np.array([a, ab, abc, middle]), np.array([middle, bcd, cd, d])
+
+
+def _at_x(control: NDArray[np.float64], x: float) -> float:
+    """The parameter where a cubic that runs monotonically in x reaches `x`."""
+    low, high = 0.0, 1.0
+    increasing = control[-1, 0] > control[0, 0]
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        beyond = bezier(control, np.array([mid]))[0, 0] > x
+        low, high = (low, mid) if beyond == increasing else (mid, high)
+    return 0.5 * (low + high)
+
+
+def _open_neck(panel: Panel, plus_x: str, slot: tuple[float, float] | None = None) -> Panel:
+    """The panel's neck cut in two at its centre, `neck_<plus_x>` from the
+    +x shoulder in and `neck_<other>` out to the -x one (for a collar or a
+    hood open at the front); with `slot` (width, depth), a placket slot is
+    cut down from the neck between the two halves."""
+    minus_x = "right" if plus_x == "left" else "left"
+    edges: list[Edge] = []
+    for edge in panel.edges:
+        if edge.name != "neck":
+            edges.append(edge)
+            continue
+        half = 0.0 if slot is None else slot[0] / 2
+        first, _ = _split_cubic(edge.control, _at_x(edge.control, half))
+        _, second = _split_cubic(edge.control, _at_x(edge.control, -half))
+        edges.append(Edge(f"neck_{plus_x}", first))
+        if slot is not None:
+            top = float(first[-1, 1])
+            bottom = top - slot[1]
+            edges += [
+                Edge.line("slot_plus", (half, top), (half, bottom)),
+                Edge.line("slot_bottom", (half, bottom), (-half, bottom)),
+                Edge.line("slot_minus", (-half, bottom), (-half, top)),
+            ]
+            second = second.copy()
+            second[0, 1] = top  # the two halves end level with the slot
+        edges.append(Edge(f"neck_{minus_x}", second))
+    return Panel(panel.name, tuple(edges))
+
+
+def _band(name: str, pieces: list[tuple[str, float]], height: float) -> Panel:
+    """A straight band (collar, waistband), x along its length and y up:
+    its bottom in named pieces of the given lengths, sewn to what it
+    finishes; ends `end_start` (x = 0) and `end_finish`; top `top`."""
+    edges, x = [], 0.0
+    for piece, length in pieces:
+        edges.append(Edge.line(piece, (x, 0.0), (x + length, 0.0)))
+        x += length
+    edges += [
+        Edge.line("end_finish", (x, 0.0), (x, height)),
+        Edge.line("top", (x, height), (0.0, height)),
+        Edge.line("end_start", (0.0, height), (0.0, 0.0)),
+    ]
+    return Panel(name, tuple(edges))
+
+
+def _cuff(name: str, girth: float, height: float) -> Panel:
+    """A cuff drafted in its sleeve's coordinates, below the sleeve's
+    opening (y from -height to 0): its top is sewn to the sleeve's `cuff`
+    edge, its sides to each other, its bottom is the opening."""
+    half = girth / 2
+    return Panel(
+        name,
+        (
+            Edge.line("opening", (-half, -height), (half, -height)),
+            Edge.line("side_plus", (half, -height), (half, 0.0)),
+            Edge.line("top", (half, 0.0), (-half, 0.0)),
+            Edge.line("side_minus", (-half, 0.0), (-half, -height)),
+        ),
+    )
+
+
+def _hood_half(neck_front: float, neck_back: float, height: float) -> Panel:
+    """The wearer's left half of a two-panel hood seen from its left, x
+    from the face towards the back, y up from the neck seam: its neck in a
+    front and a back piece, the crown sewn to the other half."""
+    back = neck_front + neck_back
+    depth = back + 0.03  # the crown bulges behind the neck seam
+    return Panel(
+        "hood_left",
+        (
+            Edge.line("neck_front", (0.0, 0.0), (neck_front, 0.0)),
+            Edge.line("neck_back", (neck_front, 0.0), (back, 0.0)),
+            Edge.curve(
+                "crown",
+                (back, 0.0),
+                (depth + 0.02, 0.45 * height),
+                (depth, height),
+                (0.35 * back, height),
+            ),
+            Edge.curve("face", (0.35 * back, height), (0.02, 0.6 * height), (0.0, 0.0)),
+        ),
+    )
 
 
 def _sleeve(name: str, m: dict[str, float], armhole: float) -> Panel:
@@ -92,10 +223,58 @@ def _sleeve(name: str, m: dict[str, float], armhole: float) -> Panel:
     )
 
 
-def t_shirt(size: str) -> Pattern:
+def t_shirt(size: str, design: Design = REGULAR) -> Pattern:
     """A crew-neck tee with set-in short sleeves: front, back and two
     sleeves (4 panels, 8 seams)."""
-    m = garment_measurements("t-shirt", size)
+    return _top("t-shirt", _measurements("t-shirt", size, design))
+
+
+def polo(size: str, design: Design = REGULAR) -> Pattern:
+    """A polo: the tee's block with a collar band open at the front over a
+    placket set into the front (6 panels, 14 seams)."""
+    return _top("polo", _measurements("polo", size, design), collar=True, placket=True)
+
+
+def shirt(size: str, design: Design = REGULAR) -> Pattern:
+    """A casual shirt: long sleeves into cuffs, a collar band open at the
+    front (7 panels, 15 seams)."""
+    return _top("shirt", _measurements("shirt", size, design), collar=True)
+
+
+def dress_shirt(size: str, design: Design = REGULAR) -> Pattern:
+    """A dress shirt: the shirt's construction from a slimmer, longer size
+    table."""
+    return _top("dress-shirt", _measurements("dress-shirt", size, design), collar=True)
+
+
+def hoodie(size: str, design: Design = REGULAR) -> Pattern:
+    """A hoodie: long sleeves into ribbed cuffs and a two-panel hood sewn
+    to the neck (8 panels, 18 seams)."""
+    return _top("hoodie", _measurements("hoodie", size, design), hood=True)
+
+
+def vest(size: str, design: Design = REGULAR) -> Pattern:
+    """A sleeveless vest (tank top): front and back sewn at the sides and
+    shoulders; the armholes are openings (2 panels, 4 seams)."""
+    return _top("vest", _measurements("vest", size, design), sleeves=False)
+
+
+def coat(size: str, design: Design = REGULAR) -> Pattern:
+    """A coat to mid-thigh: cut over the hip, long sleeves, a standing
+    collar open at the front (5 panels, 13 seams)."""
+    return _top("coat", _measurements("coat", size, design), collar=True)
+
+
+def _top(
+    name: str,
+    m: dict[str, float],
+    sleeves: bool = True,
+    collar: bool = False,
+    placket: bool = False,
+    hood: bool = False,
+) -> Pattern:
+    """Front and back, set-in sleeves (into cuffs where the size table
+    has a cuff), and a collar band or a hood."""
     front = _torso_panel("front", m, m["front_neck_drop"], plus_x="left")
     back = _torso_panel("back", m, m["back_neck_drop"], plus_x="right")
     armhole = front.edge("armhole_left").length
@@ -105,22 +284,82 @@ def t_shirt(size: str) -> Pattern:
         Seam("front", "shoulder_left", "back", "shoulder_left"),
         Seam("front", "shoulder_right", "back", "shoulder_right"),
     ]
-    panels = {"front": front, "back": back}
-    for side in ("left", "right"):
-        sleeve = f"sleeve_{side}"
-        panels[sleeve] = _sleeve(sleeve, m, armhole)
-        # Seen from outside, the left sleeve's -x half faces forward and the
-        # right sleeve's +x half does (each sleeve's top points away from
-        # the body, its underarm seam hangs below the arm).
-        front_cap, back_cap = (
-            ("cap_minus", "cap_plus") if side == "left" else ("cap_plus", "cap_minus")
+    panels: dict[str, Panel] = {}
+    if collar or hood:
+        slot = (m["placket_width"], m["placket_length"]) if placket else None
+        front = _open_neck(front, "left", slot)
+    if hood:
+        back = _open_neck(back, "right")
+    panels |= {"front": front, "back": back}
+    if placket:
+        top = front.edge("slot_plus").start
+        bottom = front.edge("slot_bottom").start
+        half, low, high = float(top[0]), float(bottom[1]), float(top[1])
+        panels["placket"] = Panel(
+            "placket",
+            (
+                Edge.line("bottom", (-half, low), (half, low)),
+                Edge.line("side_plus", (half, low), (half, high)),
+                Edge.line("top", (half, high), (-half, high)),
+                Edge.line("side_minus", (-half, high), (-half, low)),
+            ),
         )
         seams += [
-            Seam("front", f"armhole_{side}", sleeve, front_cap),
-            Seam("back", f"armhole_{side}", sleeve, back_cap),
-            Seam(sleeve, "underarm_plus", sleeve, "underarm_minus"),
+            Seam("front", "slot_plus", "placket", "side_plus"),
+            Seam("front", "slot_bottom", "placket", "bottom"),
+            Seam("front", "slot_minus", "placket", "side_minus"),
         ]
-    return Pattern("t-shirt", panels, tuple(seams), meta=m)
+    if collar:
+        # From the front's left half round the back to its right half.
+        pieces = [
+            ("front_left", front.edge("neck_left").length),
+            ("back", back.edge("neck").length),
+            ("front_right", front.edge("neck_right").length),
+        ]
+        panels["collar"] = _band("collar", pieces, m["collar_height"])
+        seams += [
+            Seam("front", "neck_left", "collar", "front_left"),
+            Seam("back", "neck", "collar", "back"),
+            Seam("front", "neck_right", "collar", "front_right"),
+        ]
+    if hood:
+        left = _hood_half(
+            front.edge("neck_left").length, back.edge("neck_left").length, m["hood_height"]
+        )
+        panels["hood_left"] = left
+        panels["hood_right"] = left.mirrored().renamed("hood_right")
+        seams += [
+            Seam("front", "neck_left", "hood_left", "neck_front"),
+            Seam("back", "neck_left", "hood_left", "neck_back"),
+            Seam("front", "neck_right", "hood_right", "neck_front"),
+            Seam("back", "neck_right", "hood_right", "neck_back"),
+            Seam("hood_left", "crown", "hood_right", "crown"),
+        ]
+    if sleeves:
+        if "cuff" in m:
+            m = m | {"sleeve_opening": m["cuff"]}
+        for side in ("left", "right"):
+            sleeve = f"sleeve_{side}"
+            panels[sleeve] = _sleeve(sleeve, m, armhole)
+            # Seen from outside, the left sleeve's -x half faces forward and the
+            # right sleeve's +x half does (each sleeve's top points away from
+            # the body, its underarm seam hangs below the arm).
+            front_cap, back_cap = (
+                ("cap_minus", "cap_plus") if side == "left" else ("cap_plus", "cap_minus")
+            )
+            seams += [
+                Seam("front", f"armhole_{side}", sleeve, front_cap),
+                Seam("back", f"armhole_{side}", sleeve, back_cap),
+                Seam(sleeve, "underarm_plus", sleeve, "underarm_minus"),
+            ]
+            if "cuff" in m:
+                cuff = f"cuff_{side}"
+                panels[cuff] = _cuff(cuff, m["cuff"], m["cuff_height"])
+                seams += [
+                    Seam(sleeve, "cuff", cuff, "top"),
+                    Seam(cuff, "side_plus", cuff, "side_minus"),
+                ]
+    return Pattern(name, panels, tuple(seams), meta=m)
 
 
 def _leg_panel(m: dict[str, float], front: bool) -> Panel:
@@ -175,21 +414,26 @@ def leg_length_for(inseam_cm: float, size: str = "M") -> str:
     return min(LEG_LENGTHS, key=lambda name: abs(regular + LEG_LENGTHS[name] - wanted))
 
 
-def pants(size: str, leg: str = "regular") -> Pattern:
+def pants(size: str, design: Design = REGULAR) -> Pattern:
     """Straight-leg trousers: a front and a back per leg (4 panels, 6
-    seams: centre front, centre back, two side seams, two inseams), in a
-    leg length of `LEG_LENGTHS`."""
-    if leg not in LEG_LENGTHS:
-        raise ValueError(f"leg: expected one of {list(LEG_LENGTHS)}, got {leg!r}")
-    m = garment_measurements("pants", size)
-    m["inseam"] += LEG_LENGTHS[leg]
+    seams: centre front, centre back, two side seams, two inseams), in the
+    design's leg length (`LEG_LENGTHS`)."""
+    if design.leg not in LEG_LENGTHS:
+        raise ValueError(f"leg: expected one of {list(LEG_LENGTHS)}, got {design.leg!r}")
+    m = _measurements("pants", size, design)
+    m["inseam"] += LEG_LENGTHS[design.leg]
     return _legwear("pants", m)
 
 
-def shorts(size: str) -> Pattern:
+def shorts(size: str, design: Design = REGULAR) -> Pattern:
     """Shorts to mid-thigh: the trousers' four panels and six seams, cut
     above the knee."""
-    return _legwear("shorts", garment_measurements("shorts", size))
+    return _legwear("shorts", _measurements("shorts", size, design))
+
+
+def _measurements(garment_class: str, size: str, design: Design) -> dict[str, float]:
+    m = garment_measurements(garment_class, size)
+    return m if design == REGULAR else apply(garment_class, m, design)
 
 
 def _legwear(name: str, m: dict[str, float]) -> Pattern:
@@ -211,12 +455,85 @@ def _legwear(name: str, m: dict[str, float]) -> Pattern:
     return Pattern(name, panels, seams, meta=m)
 
 
-PROGRAMS: dict[str, Callable[..., Pattern]] = {"t-shirt": t_shirt, "pants": pants, "shorts": shorts}
+def skirt(size: str, design: Design = REGULAR) -> Pattern:
+    """An A-line skirt: a front and a back flaring from the hip to the hem,
+    sewn at the sides, and a waistband in two halves drafted above them
+    (4 panels, 6 seams)."""
+    m = _measurements("skirt", size, design)
+    length, band = m["length"], m["waistband"]
+    hip_y = length - m["hip_depth"]
+    waist, hip, hem = m["waist"] / 4, m["hip"] / 4, m["hem"] / 4
+
+    def half(name: str, plus_x: str) -> Panel:
+        minus_x = "right" if plus_x == "left" else "left"
+        return Panel(
+            name,
+            (
+                Edge.line("hem", (-hem, 0.0), (hem, 0.0)),
+                Edge.curve(
+                    f"side_{plus_x}",
+                    (hem, 0.0),
+                    (hip + 0.25 * (hem - hip), 0.5 * hip_y),
+                    (hip, hip_y + 0.3 * (length - hip_y)),
+                    (waist, length),
+                ),
+                Edge.line("waist", (waist, length), (-waist, length)),
+                Edge.curve(
+                    f"side_{minus_x}",
+                    (-waist, length),
+                    (-hip, hip_y + 0.3 * (length - hip_y)),
+                    (-hip - 0.25 * (hem - hip), 0.5 * hip_y),
+                    (-hem, 0.0),
+                ),
+            ),
+        )
+
+    def waistband(name: str, plus_x: str) -> Panel:
+        minus_x = "right" if plus_x == "left" else "left"
+        return Panel(
+            name,
+            (
+                Edge.line("bottom", (-waist, length), (waist, length)),
+                Edge.line(f"side_{plus_x}", (waist, length), (waist, length + band)),
+                Edge.line("waist", (waist, length + band), (-waist, length + band)),
+                Edge.line(f"side_{minus_x}", (-waist, length + band), (-waist, length)),
+            ),
+        )
+
+    panels = {
+        "front": half("front", "left"),
+        "back": half("back", "right"),
+        "band_front": waistband("band_front", "left"),
+        "band_back": waistband("band_back", "right"),
+    }
+    seams = (
+        Seam("front", "side_left", "back", "side_left"),
+        Seam("front", "side_right", "back", "side_right"),
+        Seam("front", "waist", "band_front", "bottom"),
+        Seam("back", "waist", "band_back", "bottom"),
+        Seam("band_front", "side_left", "band_back", "side_left"),
+        Seam("band_front", "side_right", "band_back", "side_right"),
+    )
+    return Pattern("skirt", panels, seams, meta=m)
 
 
-def pattern(garment_class: str, size: str, **design: str) -> Pattern:
-    """The pattern of `garment_class` in letter size `size`, with the
-    program's design options (`pants(..., leg="short")`)."""
+PROGRAMS: dict[str, Callable[..., Pattern]] = {
+    "t-shirt": t_shirt,
+    "polo": polo,
+    "shirt": shirt,
+    "dress-shirt": dress_shirt,
+    "hoodie": hoodie,
+    "vest": vest,
+    "coat": coat,
+    "pants": pants,
+    "shorts": shorts,
+    "skirt": skirt,
+}
+
+
+def pattern(garment_class: str, size: str, design: Design = REGULAR) -> Pattern:
+    """The pattern of `garment_class` in letter size `size`, cut to
+    `design` (`sizer.patterns.design`)."""
     if garment_class not in PROGRAMS:
         raise ValueError(f"no garment program for {garment_class!r}; have {sorted(PROGRAMS)}")
-    return PROGRAMS[garment_class](size, **design)
+    return PROGRAMS[garment_class](size, design)

@@ -41,6 +41,15 @@ nearest its hip + 4 cm (trousers).
 Shorts share the trousers' waist, hip, thigh and rise; their leg opening
 is 57 / 60 / 63 / 66 cm (grade 3) and their inseam 19.5 / 20 / 20.5 /
 21 cm (grade 0.5).
+
+The other tops grade like the tee, long sleeves 1.5 cm a size; their
+bases at M (chest / length / sleeve, cm) are polo 106 / 72 / 22, shirt
+112 / 76 / 50 + a 6 cm cuff, dress shirt 106 / 80 / 51 + 6.5, hoodie
+114 / 70 / 48 + 7 and a 36 cm hood, vest 100 / 70 / none, coat 118 / 90
+/ 57 cut over a 116 cm hip. Their chart eases at the chest are 8 (polo,
+dress shirt), 12 (shirt), 14 (hoodie), 4 (vest) and 18 cm (coat: worn
+over clothes). The skirt: waist 80, hip 104, hem sweep 130 and length 55
+cm at M, grading 6 / 6 / 8 / 1, chart hip + 4 cm.
 """
 
 from __future__ import annotations
@@ -78,6 +87,18 @@ class SizeTable:
             for name, value in self.base.items()
         }
 
+
+# Long sleeves grade 1.5 cm a size; the rest as the tee.
+_TOP_GRADE = {
+    "chest": 8.0,
+    "hem": 8.0,
+    "length": 2.0,
+    "shoulder": 1.5,
+    "armhole_depth": 1.5,
+    "sleeve_length": 1.5,
+    "biceps": 2.5,
+    "neck_width": 0.5,
+}
 
 SIZE_TABLES = {
     "t-shirt": SizeTable(
@@ -130,6 +151,131 @@ SIZE_TABLES = {
         },
         chart=("hip", "hip", 4.0),
     ),
+    # A knit pique polo: the tee's block a little longer, with a collar
+    # band and a buttoned placket.
+    "polo": SizeTable(
+        base={
+            "chest": 106.0,
+            "hem": 106.0,
+            "length": 72.0,
+            "shoulder": 46.0,
+            "shoulder_drop": 4.5,
+            "armhole_depth": 25.0,
+            "sleeve_length": 22.0,
+            "biceps": 39.0,
+            "sleeve_opening": 35.0,
+            "neck_width": 17.0,
+            "front_neck_drop": 7.0,
+            "back_neck_drop": 2.0,
+            "collar_height": 4.0,
+            "placket_width": 3.5,
+            "placket_length": 14.0,
+        },
+        grade=_TOP_GRADE | {"sleeve_length": 1.0, "sleeve_opening": 2.0},
+        chart=("chest", "chest", 8.0),
+    ),
+    # A woven casual shirt: long sleeves into cuffs, a collar band.
+    "shirt": SizeTable(
+        base={
+            "chest": 112.0,
+            "hem": 108.0,
+            "length": 76.0,
+            "shoulder": 47.0,
+            "shoulder_drop": 4.5,
+            "armhole_depth": 25.5,
+            "sleeve_length": 50.0,
+            "biceps": 40.0,
+            "cuff": 25.0,
+            "cuff_height": 6.0,
+            "neck_width": 16.5,
+            "front_neck_drop": 7.5,
+            "back_neck_drop": 2.0,
+            "collar_height": 4.5,
+        },
+        grade=_TOP_GRADE | {"cuff": 1.0},
+        chart=("chest", "chest", 12.0),
+    ),
+    # Slimmer and longer than the casual shirt (tucked in).
+    "dress-shirt": SizeTable(
+        base={
+            "chest": 106.0,
+            "hem": 100.0,
+            "length": 80.0,
+            "shoulder": 46.0,
+            "shoulder_drop": 4.5,
+            "armhole_depth": 24.5,
+            "sleeve_length": 51.0,
+            "biceps": 37.0,
+            "cuff": 24.0,
+            "cuff_height": 6.5,
+            "neck_width": 16.0,
+            "front_neck_drop": 7.5,
+            "back_neck_drop": 2.0,
+            "collar_height": 4.0,
+        },
+        grade=_TOP_GRADE | {"cuff": 1.0},
+        chart=("chest", "chest", 8.0),
+    ),
+    # A fleece hoodie: roomy, ribbed cuffs, a two-panel hood.
+    "hoodie": SizeTable(
+        base={
+            "chest": 114.0,
+            "hem": 106.0,
+            "length": 70.0,
+            "shoulder": 48.0,
+            "shoulder_drop": 5.0,
+            "armhole_depth": 26.5,
+            "sleeve_length": 48.0,
+            "biceps": 43.0,
+            "cuff": 22.0,
+            "cuff_height": 7.0,
+            "neck_width": 19.0,
+            "front_neck_drop": 9.0,
+            "back_neck_drop": 2.5,
+            "hood_height": 36.0,
+        },
+        grade=_TOP_GRADE | {"cuff": 1.0, "hood_height": 0.5},
+        chart=("chest", "chest", 14.0),
+    ),
+    # A knit tank top: no sleeves, narrow shoulder straps.
+    "vest": SizeTable(
+        base={
+            "chest": 100.0,
+            "hem": 100.0,
+            "length": 70.0,
+            "shoulder": 31.0,
+            "shoulder_drop": 4.0,
+            "armhole_depth": 29.0,
+            "neck_width": 19.0,
+            "front_neck_drop": 12.0,
+            "back_neck_drop": 5.0,
+        },
+        grade={key: _TOP_GRADE[key] for key in ("chest", "hem", "length", "armhole_depth")}
+        | {"shoulder": 1.0, "neck_width": 0.5},
+        chart=("chest", "chest", 4.0),
+    ),
+    # A woven coat to mid-thigh: cut over the hip, long sleeves, a collar.
+    "coat": SizeTable(
+        base={
+            "chest": 118.0,
+            "hip": 116.0,
+            "hip_height": 34.0,
+            "hem": 122.0,
+            "length": 90.0,
+            "shoulder": 48.0,
+            "shoulder_drop": 4.5,
+            "armhole_depth": 27.0,
+            "sleeve_length": 57.0,
+            "biceps": 44.0,
+            "sleeve_opening": 32.0,
+            "neck_width": 19.0,
+            "front_neck_drop": 8.0,
+            "back_neck_drop": 2.5,
+            "collar_height": 6.0,
+        },
+        grade=_TOP_GRADE | {"hip": 8.0, "sleeve_opening": 1.5},
+        chart=("chest", "chest", 18.0),
+    ),
     # The trousers' table above the knee; the leg opening at mid-thigh.
     "shorts": SizeTable(
         base={
@@ -148,6 +294,19 @@ SIZE_TABLES = {
             "rise": 1.0,
             "inseam": 0.5,
         },
+        chart=("hip", "hip", 4.0),
+    ),
+    # An A-line skirt to the knee: front and back, a waistband.
+    "skirt": SizeTable(
+        base={
+            "waist": 80.0,
+            "hip": 104.0,
+            "hip_depth": 19.0,
+            "hem": 130.0,
+            "length": 55.0,
+            "waistband": 4.0,
+        },
+        grade={"waist": 6.0, "hip": 6.0, "hem": 8.0, "length": 1.0},
         chart=("hip", "hip", 4.0),
     ),
 }

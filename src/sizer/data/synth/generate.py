@@ -83,6 +83,10 @@ class Preset:
     scans: whether samples get a scan-like mesh (`scan/vertices`,
         `scan/faces`, about 0.7 MB each).
     version: the generator ("1": scaled body cuts, "2": sewn patterns).
+    variation: generator v2: draw each outfit's design (fit, length,
+        sleeve, flare) and cloth (`sizer.patterns.design`,
+        `sizer.data.synth.fabric`); off, every garment is the regular design
+        in the default cloth.
     """
 
     name: str
@@ -96,6 +100,7 @@ class Preset:
     settings: DrapeSettings = FAST
     version: str = GENERATOR_VERSION
     sewing: SewingSettings = SEWING
+    variation: bool = False
 
 
 PRESETS = {
@@ -117,9 +122,7 @@ PRESETS = {
         sizes=(2, 3),
         test_subjects=0.1,
         test_sizes=0.25,
-        # Generator v2 has garment programs for the t-shirt, trousers and
-        # shorts only so far; the full preset stays on v1 until all ten sew.
-        version="1",
+        variation=True,
     ),
 }
 
@@ -137,6 +140,7 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
     split_rng = np.random.default_rng([seed, 1])
     # A stream of its own too: v1's plans stay as they were.
     stance_rng = np.random.default_rng([seed, 2])
+    variation_rng = np.random.default_rng([seed, 3])
     betas = body.sample_betas(rules.subjects, seed=seed).double().cpu().numpy()
     held_out_subjects = set(
         rng.permutation(rules.subjects)[
@@ -166,6 +170,8 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
                     for name in (upper, lower)
                 }
             held_out = int(rng.integers(count))
+            # One design and cloth per outfit, shared by all its sizes.
+            variation = int(variation_rng.integers(2**31)) if rules.variation else None
             # A stream of its own, so the split leaves every other draw
             # (and so every sample) as it is.
             holds_size_out = split_rng.random() < rules.test_sizes
@@ -184,7 +190,12 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
                     seed=sample_seed,
                 )
                 samples.append(
-                    (entry, Outfit(subject, betas[index], pose.copy(), garments, sample_seed))
+                    (
+                        entry,
+                        Outfit(
+                            subject, betas[index], pose.copy(), garments, sample_seed, variation
+                        ),
+                    )
                 )
     return samples
 

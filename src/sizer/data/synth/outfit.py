@@ -37,6 +37,9 @@ class Outfit:
     pose: NDArray[np.float64]
     garments: dict[str, str]  # class -> size; at most one upper and one lower
     detail_seed: int
+    # Generator v2: draws each garment's design and cloth (the same for every
+    # size of an outfit); None keeps the regular design and default cloth.
+    variation_seed: int | None = None
 
 
 @dataclass

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from sizer.data.synth.drape import cloth_scene
 from sizer.geometry import MeshBVH, vertex_normals
 
-__all__ = ["SEWING", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
+__all__ = ["SEWING", "Guide", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
 
 
 @dataclass(frozen=True)
@@ -53,9 +53,48 @@ class SewingSettings:
     friction: float = 0.5
     contact_margin: float = 0.005  # m: contact detection gap beyond the particle radius
     start_clearance: float = 0.008  # m: start vertices closer to the body are pushed out to this
+    spacing: float = 0.015  # m: edge length of the sewn meshes
 
 
 SEWING = SewingSettings()
+
+
+@dataclass(frozen=True)
+class Guide:
+    """Vertices moved by hand between closing and settling, as a wearer
+    pushes a hood back: each turns about `axis` through `pivot` by `angle`
+    (rad) over `steps` steps of `dt` under gravity, drawing in towards the
+    pivot to `reach` of its distance, while the rest of the cloth follows;
+    then they are let go.
+
+    Attributes:
+        vertices: (k,) the guided vertices.
+        pivot, axis: (3,) a point on the turning axis and its direction.
+    """
+
+    vertices: NDArray[np.int64]
+    pivot: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    angle: float
+    steps: int = 90
+    dt: float = 1.0 / 60
+    reach: float = 1.0  # the guided vertices end this share of their distance from the axis
+
+
+def _turned(
+    points: NDArray[np.float64], pivot: NDArray[np.float64], axis: NDArray[np.float64], angle: float
+) -> NDArray[np.float64]:
+    """Points (n, 3) rotated by `angle` about the axis through `pivot`."""
+    unit = axis / np.linalg.norm(axis)
+    relative = points - pivot
+    cos, sin = np.cos(angle), np.sin(angle)
+    turned: NDArray[np.float64] = (
+        pivot
+        + relative * cos
+        + np.cross(unit, relative) * sin
+        + np.outer(relative @ unit, unit) * (1 - cos)
+    )
+    return turned
 
 
 @dataclass(frozen=True)
@@ -110,6 +149,29 @@ def push_out(
     return moved, int(touched.sum())
 
 
+def _guide(scene: Any, masses: NDArray[np.float32], guide: Guide) -> None:
+    """Turn the guided vertices step by step (held: zero mass), then let go."""
+    model = scene.model
+    pinned = masses.copy()
+    pinned[guide.vertices] = 0.0
+    model.particle_mass.assign(pinned)
+    first = scene.current.particle_q.numpy()[guide.vertices].astype(np.float64)
+    for step in range(1, guide.steps + 1):
+        positions = scene.current.particle_q.numpy()
+        progress = step / guide.steps
+        turned = _turned(first, guide.pivot, guide.axis, guide.angle * progress)
+        positions[guide.vertices] = guide.pivot + (turned - guide.pivot) * (
+            1.0 - (1.0 - guide.reach) * progress
+        )
+        scene.current.particle_q.assign(positions)
+        velocity = scene.current.particle_qd.numpy()
+        velocity[guide.vertices] = 0.0
+        scene.current.particle_qd.assign(velocity)
+        scene.step(guide.dt)
+    model.particle_mass.assign(masses)
+    scene.current.particle_qd.zero_()
+
+
 def simulate_sewing(
     collider_vertices: NDArray[np.float32],
     collider_faces: NDArray[np.int32],
@@ -120,6 +182,7 @@ def simulate_sewing(
     held: NDArray[np.int64] | None = None,
     settings: SewingSettings = SEWING,
     device: str = "cpu",
+    guide: Guide | None = None,
 ) -> SewingResult:
     """Close the seams, then let the garment settle on a static collider.
 
@@ -130,6 +193,7 @@ def simulate_sewing(
         stiffness_scale: (F,) multiplies the stretch stiffness per face.
         held: vertices held in place while the seams close (a waistband).
         device: "cpu" or a warp CUDA device ("cuda", "cuda:0").
+        guide: vertices to move by hand after closing (a hood pushed back).
     """
     scene = cloth_scene(
         collider_vertices, collider_faces, start, faces, rest, stiffness_scale, settings, device
@@ -158,6 +222,8 @@ def simulate_sewing(
     scene.current.particle_qd.zero_()
     model.set_gravity((0.0, 0.0, -9.81))
     started = time.perf_counter()
+    if guide is not None and len(guide.vertices):
+        _guide(scene, masses, guide)
     history: list[float] = []
     speed_p99 = float("inf")
     frame = 0

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -25,24 +25,34 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import REGIONS, BodyModel
+from sizer.data.synth.fabric import draw_cloth, with_cloth
 from sizer.data.synth.outfit import Outfit, personal_details, subject
 from sizer.data.synth.scan import scan_like
-from sizer.data.synth.sewing import SEWING, SewingSettings, push_out, simulate_sewing
+from sizer.data.synth.sewing import SEWING, Guide, SewingSettings, push_out, simulate_sewing
 from sizer.fit import garment_fit
-from sizer.garments import GarmentTemplate, garment_vertices, template
+from sizer.garments import GARMENT_CLASSES, GarmentTemplate, garment_vertices, template
 from sizer.geometry import MeshBVH, surface_area, vertex_normals
 from sizer.patterns import PatternMesh, sew
+from sizer.patterns.design import REGULAR, draw
 from sizer.patterns.placement import BodyPlacement, place
 from sizer.patterns.programs import leg_length_for, pattern
 
 __all__ = ["SewnGarmentStats", "covered_by", "dress_sewn", "register_to_template"]
 
-SPACING = 0.015  # m: edge length of the sewn meshes
 WAISTBAND = 0.04  # m: the top of a lower garment is a waistband this deep
 WAISTBAND_STIFFNESS = 5.0
 LAYER_CLEARANCE = 0.006  # m: an upper garment starts this far outside the lower one
 LAYER_REACH = 0.03  # m: ... where it starts within this of the lower one
 REGISTRATION_ROUNDS = (4.0, 1.0, 0.25)  # smoothness weight of each round
+# A hood is sewn up round the head, then its top (above this share of its
+# height) is pushed back over the head by this angle about the neck.
+HOOD_TOP = 0.7
+HOOD_TURN = np.radians(175.0)
+HOOD_PIVOT_BEHIND = 0.07  # m behind the neck joint
+# ... drawing in to this share of its distance from the axis: turned at
+# full reach, the hood's top hung too far down the back for its front to
+# follow round the neck, and the hood stayed stretched (p99 edge 1.75x).
+HOOD_REACH = 0.6
 
 
 @dataclass
@@ -56,7 +66,8 @@ class SewnGarmentStats:
     garment_class: str
     size: str
     measurements: dict[str, float]  # the pattern's, m (size table and design)
-    design: dict[str, str]  # design options (trousers' leg length)
+    design: dict[str, Any]  # `sizer.patterns.design.Design` as a dict
+    cloth: dict[str, Any] | None  # the drawn cloth, None for the default settings
     rest_area: float
     area: float
     mean_gap: float  # m, mean signed distance to the body
@@ -66,6 +77,7 @@ class SewnGarmentStats:
     p99_stretch: float
     frames: int
     settled: bool
+    p99_speed: float  # m/s at the last frame
     pushed_at_start: int
     fit: dict[str, Any]
     registration_to_drape: float  # m, mean: template vertices to the drape
@@ -183,6 +195,26 @@ def _repair(
     return result, float(inside.mean()), int(inside.sum())
 
 
+def _hood_down(
+    sewn: PatternMesh, measurements: dict[str, float], placement: BodyPlacement
+) -> Guide | None:
+    """How to push a hood sewn up round the head back behind the neck, as
+    a wearer does: its top turned about a lateral axis behind the neck
+    joint, backwards and down (None for a garment without a hood)."""
+    hood = [i for i, name in enumerate(sewn.panel_names) if name.startswith("hood")]
+    if not hood:
+        return None
+    top_faces = np.isin(sewn.face_panels, hood)[:, None] & (
+        sewn.rest[..., 1] > HOOD_TOP * measurements["hood_height"]
+    )  # (F, 3): corners high on the hood
+    guided = np.unique(sewn.faces[top_faces])
+    up, right, forward = placement.up, placement.right, placement.forward
+    # Turning `up` towards the back is a positive turn about this axis.
+    axis = right if np.cross(right, up) @ forward < 0 else -right
+    pivot = placement.joints["neck"] - HOOD_PIVOT_BEHIND * forward
+    return Guide(guided.astype(np.int64), pivot, axis, float(HOOD_TURN), reach=HOOD_REACH)
+
+
 def _stretch(vertices: NDArray[np.float64], sewn: PatternMesh) -> tuple[float, float]:
     rest_edges = sewn.rest - np.roll(sewn.rest, -1, axis=1)  # (F, 3, 2): 0-1, 1-2, 2-0
     rest = np.linalg.norm(rest_edges, axis=2).ravel()
@@ -202,14 +234,19 @@ def _drape_garment(
     under: tuple[NDArray[np.float32], NDArray[np.int32]] | None,
     settings: SewingSettings,
     device: str,
+    variation_seed: int | None = None,
 ) -> tuple[NDArray[np.float64], PatternMesh, NDArray[np.float64], SewnGarmentStats]:
     seconds: dict[str, float] = {}
     started = time.perf_counter()
-    design = (
-        {"leg": leg_length_for(placement.measurements.inseam, size)} if tpl.name == "pants" else {}
-    )
-    drafted = pattern(tpl.name, size, **design)
-    sewn = sew(drafted, place(drafted, placement), SPACING)
+    design, cloth = REGULAR, None
+    if variation_seed is not None:
+        rng = np.random.default_rng([variation_seed, GARMENT_CLASSES.index(tpl.name)])
+        design, cloth = draw(tpl.name, rng), draw_cloth(tpl.name, rng)
+        settings = with_cloth(settings, cloth)
+    if tpl.name == "pants":
+        design = replace(design, leg=leg_length_for(placement.measurements.inseam, size))
+    drafted = pattern(tpl.name, size, design)
+    sewn = sew(drafted, place(drafted, placement), settings.spacing)
     body_vertices = placement.vertices.astype(np.float32)
     body_faces = placement.faces.astype(np.int32)
     start, pushed = push_out(
@@ -228,6 +265,7 @@ def _drape_garment(
         stiffness = np.where(band, WAISTBAND_STIFFNESS, 1.0)
         waist = [loop for name, loop in sewn.openings.items() if name.endswith(".waist")]
         held = np.unique(np.concatenate(waist))
+    guide = _hood_down(sewn, drafted.meta, placement)
     seconds["sewing"] = time.perf_counter() - started
     result = simulate_sewing(
         collider[0],
@@ -239,6 +277,7 @@ def _drape_garment(
         held,
         settings,
         device=device,
+        guide=guide,
     )
     seconds["closing"], seconds["settling"] = result.closing_seconds, result.settle_seconds
     started = time.perf_counter()
@@ -252,7 +291,9 @@ def _drape_garment(
     registered, to_drape, from_drape = register_to_template(fitted, tpl.faces, draped, sewn.faces)
     seconds["registration"] = time.perf_counter() - started
     j = placement.joints
-    torso = np.array([not name.startswith("sleeve") for name in sewn.panel_names])[sewn.face_panels]
+    # Sleeves, cuffs and a hood cross the torso's girth planes in the A-pose.
+    limbs = ("sleeve", "cuff", "hood")
+    torso = np.array([not name.startswith(limbs) for name in sewn.panel_names])[sewn.face_panels]
     fit = garment_fit(
         draped,
         sewn.faces,
@@ -269,7 +310,8 @@ def _drape_garment(
         garment_class=tpl.name,
         size=size,
         measurements={k: round(v, 4) for k, v in drafted.meta.items()},
-        design=design,
+        design=asdict(design),
+        cloth=None if cloth is None else asdict(cloth),
         rest_area=sewn.rest_area,
         area=float(surface_area(draped, sewn.faces)),
         mean_gap=float(signed.mean()),
@@ -279,6 +321,7 @@ def _drape_garment(
         p99_stretch=p99_stretch,
         frames=result.settle_frames,
         settled=result.settled,
+        p99_speed=result.p99_speed,
         pushed_at_start=pushed,
         fit=fit.as_dict(),
         registration_to_drape=to_drape,
@@ -328,6 +371,7 @@ def dress_sewn(
             under,
             settings,
             device,
+            outfit.variation_seed,
         )
         stats.append(garment_stats)
         draped_garments.append((tpl, draped, sewn.faces))
