@@ -423,10 +423,9 @@ def _along_partner(
     return points
 
 
-def _pieces(panel: Panel, names: tuple[str, ...]) -> tuple[NDArray[np.float64], float]:
-    """Cumulative lengths of the named consecutive straight edges along x."""
-    lengths = [panel.edge(name).length for name in names]
-    return np.concatenate([[0.0], np.cumsum(lengths)]), float(panel.edge(names[0]).start[0])
+def _pieces(panel: Panel, names: tuple[str, ...]) -> NDArray[np.float64]:
+    """Cumulative lengths of the named consecutive edges, from 0."""
+    return np.concatenate([[0.0], np.cumsum([panel.edge(name).length for name in names])])
 
 
 def _ring(
@@ -434,7 +433,7 @@ def _ring(
 ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
     """3-D start points of positions s (n,) in [0, 1] along a panel's
     bottom made of the named edges, each on the edge it is sewn to."""
-    bounds, _ = _pieces(pattern.panels[panel], names)
+    bounds = _pieces(pattern.panels[panel], names)
     partners = [_along_partner(pattern, panel, name, placements) for name in names]
 
     def points(s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -456,7 +455,7 @@ def _collar(
 ) -> Placement:
     """A collar band standing straight up from the neckline it is sewn to."""
     names = ("front_left", "back", "front_right")
-    bounds, _ = _pieces(pattern.panels["collar"], names)
+    bounds = _pieces(pattern.panels["collar"], names)
     ring = _ring(pattern, "collar", names, placements)
 
     def placement(points: NDArray[np.float64]) -> NDArray[np.float64]:
