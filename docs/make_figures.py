@@ -138,7 +138,9 @@ def sewn_grid(
         for size in sizes
     ]
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        drapes = pool.map(_drape, jobs)
+        # One job at a time: cached jobs return at once, so default chunks
+        # would hand one worker all the outfits still to drape.
+        drapes = pool.map(_drape, jobs, chunksize=1)
     rows = []
     per_row = len(betas) * len(sizes)
     for row, (upper, lower) in enumerate(OUTFITS):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sizer.data.synth.sewing import push_out
+from sizer.data.synth.sewing import Guide, SimulationFailedError, _guide, _Watch, push_out
 from sizer.data.synth.sewn import covered_by, register_to_template
 from sizer.geometry import signed_distances, uv_sphere, vertex_normals
 
@@ -81,6 +81,77 @@ def cuda_device() -> bool:
 
 
 @pytest.mark.skipif(not cuda_device(), reason="needs a CUDA device for warp")
+class _Buffer:
+    """What the simulation reads and writes of a warp array."""
+
+    def __init__(self, values: np.ndarray) -> None:
+        self.values = np.array(values, dtype=np.float32)
+
+    def numpy(self) -> np.ndarray:
+        return self.values.copy()
+
+    def assign(self, values: np.ndarray) -> None:
+        self.values = np.array(values, dtype=np.float32)
+
+    def zero_(self) -> None:
+        self.values[:] = 0.0
+
+
+class _BlowingUpScene:
+    """A stand-in for the cloth scene: each step moves every particle 1 mm
+    down, and step `blows_up` (counting from 1) leaves NaN positions."""
+
+    def __init__(self, particles: int, blows_up: int) -> None:
+        self.model = type("Model", (), {"particle_mass": _Buffer(np.ones(particles))})()
+        self.current = type(
+            "State",
+            (),
+            {
+                "particle_q": _Buffer(np.zeros((particles, 3))),
+                "particle_qd": _Buffer(np.ones((particles, 3))),
+            },
+        )()
+        self.steps, self.blows_up = 0, blows_up
+
+    def step(self, dt: float) -> None:
+        self.steps += 1
+        positions = self.current.particle_q.values
+        positions[:, 2] -= 0.001
+        if self.steps == self.blows_up:
+            positions[0] = np.nan
+
+
+def test_a_guide_that_blows_up_is_undone_and_let_go() -> None:
+    scene = _BlowingUpScene(particles=4, blows_up=3)
+    guide = Guide(np.array([0, 1]), np.zeros(3), np.array([1.0, 0.0, 0.0]), np.pi / 2, steps=5)
+    before = scene.current.particle_q.numpy()
+    done = _guide(scene, np.ones(4, dtype=np.float32), guide, _Watch(60.0))
+    assert done == 2
+    assert scene.steps == 3
+    positions = scene.current.particle_q.numpy()
+    assert np.isfinite(positions).all()
+    # The state the step that blew up started from: the free particles two
+    # 1 mm steps down; the guided ones, on the axis, put back on it before
+    # each step and moved by the second.
+    np.testing.assert_allclose(positions[2:, 2], before[2:, 2] - 0.002, atol=1e-7)
+    np.testing.assert_allclose(positions[:2], [[0.0, 0.0, -0.001]] * 2, atol=1e-7)
+    # Let go: masses back, velocities zero.
+    np.testing.assert_array_equal(scene.model.particle_mass.numpy(), 1.0)
+    np.testing.assert_array_equal(scene.current.particle_qd.numpy(), 0.0)
+
+
+def test_a_blow_up_or_overrun_elsewhere_is_a_failure() -> None:
+    scene = _BlowingUpScene(particles=4, blows_up=2)
+    watch = _Watch(60.0)
+    watch.checked(scene, 0.01, "settling", 1)
+    with pytest.raises(
+        SimulationFailedError, match=r"non-finite positions in the settling phase \(step 2\)"
+    ):
+        watch.checked(scene, 0.01, "settling", 2)
+    with pytest.raises(SimulationFailedError, match="over the 0 s budget in the closing phase"):
+        _Watch(0.0).checked(_BlowingUpScene(4, blows_up=0), 0.01, "closing", 1)
+
+
 def test_the_drape_runs_on_cuda_like_on_the_cpu() -> None:
     import torch
 

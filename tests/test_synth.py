@@ -161,6 +161,42 @@ def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path
         synthesize(tmp_path, "tiny", seed=1)
 
 
+def test_a_failed_sample_is_logged_left_out_and_not_retried(
+    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sizer.data.synth import SimulationFailedError, generate
+
+    entries = read_manifest(tiny).samples
+    failing = entries[7]
+    # A simulation that blows up writes no file and reports why.
+    model = body.load("default")
+    _, outfit = plan("tiny", 0, model)[7]
+
+    def blow_up(*args: Any, **kwargs: Any) -> None:
+        raise SimulationFailedError("non-finite positions in the settling phase (step 3)")
+
+    monkeypatch.setattr(generate, "dress_sewn", blow_up)
+    monkeypatch.setitem(generate._WORKER, "body", model)
+    made = generate._make((str(tmp_path), failing, outfit, PRESETS["tiny"], "cpu"))
+    assert made[0] == failing.id
+    assert made[2] == "non-finite positions in the settling phase (step 3)"
+    assert not (tmp_path / failing.file).exists()
+    generate._log_timings(tmp_path, iter([made]))
+    # A rerun has the other eight to copy and does not try the failed one
+    # again (it would need the simulator, which is patched to blow up).
+    (tmp_path / "samples").mkdir()
+    for entry in entries:
+        if entry is not failing:
+            shutil.copy(tiny / entry.file, tmp_path / entry.file)
+    synthesize(tmp_path, "tiny", seed=0, workers=1)
+    assert [e.id for e in read_manifest(tmp_path).samples] == [
+        e.id for e in entries if e is not failing
+    ]
+    card = data_card(tmp_path)
+    assert card.failed == {failing.id: made[2]}
+    assert f"failed: 1 ({failing.id}: non-finite" in card.to_markdown()
+
+
 def test_grading_and_plans() -> None:
     girth, length = scale_factors("t-shirt", "M", girth=1.0, length=0.7)
     assert girth == pytest.approx(1.08)

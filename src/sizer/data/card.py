@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sizer.data.store import SIZES, read_manifest, read_sample
+from sizer.data.store import SIZES, read_manifest, read_sample, read_timings
 
 __all__ = ["DataCard", "data_card"]
 
@@ -53,6 +53,7 @@ class DataCard:
         (generator v2 with design variation; empty otherwise).
     cloths: cloth kind (knit / woven) -> garments (generator v2 with
         cloth variation).
+    failed: sample id -> why its simulation failed (not in the dataset).
     """
 
     root: str
@@ -75,6 +76,7 @@ class DataCard:
     overstretched: int = 0
     fits: dict[str, dict[str, int]] = field(default_factory=dict)
     cloths: dict[str, int] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
 
     def to_markdown(self) -> str:
         """The card as Markdown tables."""
@@ -119,6 +121,12 @@ class DataCard:
             f"- Garments that did not settle within the frame limit: {self.unsettled}.",
             f"- Generation time: {seconds} per sample (median, one worker process).",
         ]
+        if self.failed:
+            lines.append(
+                f"- Samples left out because their simulation failed: {len(self.failed)} ("
+                + "; ".join(f"{key}: {why}" for key, why in sorted(self.failed.items()))
+                + ")."
+            )
         steps = [
             f"{name} "
             + ", ".join(f"{a}→{b} {1000 * v:.1f} mm" for (a, b), v in sorted(by_step.items()))
@@ -230,17 +238,10 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             if a in by_size_shape and b in by_size_shape:
                 step = np.linalg.norm(by_size_shape[b] - by_size_shape[a], axis=1).mean()
                 moves[name][(a, b)].append(float(step))
-    seconds = []
-    timings = root / "timings.jsonl"
-    if timings.is_file():
-        listed = {entry.id for entry in manifest.samples}
-        # A resumed run may have timed a sample more than once; keep the last.
-        latest = {}
-        for line in timings.read_text().splitlines():
-            if line.strip():
-                record = json.loads(line)
-                latest[record["id"]] = record["seconds"]
-        seconds = [value for key, value in latest.items() if key in listed]
+    timings = read_timings(root)
+    listed = {entry.id for entry in manifest.samples}
+    seconds = [value for key, value in timings.seconds.items() if key in listed]
+    failed = {key: why for key, why in timings.failed.items() if key not in listed}
     splits: dict[str, int] = defaultdict(int)
     for entry in manifest.samples:
         splits[entry.split] += 1
@@ -284,6 +285,7 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
         overstretched=overstretched,
         fits={name: dict(by_fit) for name, by_fit in design_fits.items()},
         cloths=dict(cloths),
+        failed=failed,
     )
 
 

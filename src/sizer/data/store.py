@@ -6,6 +6,8 @@ DIR/
                          "body_model": ..., "generator": {...},
                          "samples": [{"id", "subject", "garments": {class: size},
                                       "split", "file", "sha256", "seed"}, ...]}
+  timings.jsonl         one line per generated sample: {"id", "seconds"} and,
+                        for a sample whose simulation failed, "failed": why
   samples/<id>.npz      uncompressed; arrays read lazily by key:
       registration (V, 3)   M(β, θ, D): the clothed single-mesh registration
       body (V, 3)           the body under the clothing (with personal detail)
@@ -39,8 +41,10 @@ __all__ = [
     "VERSION",
     "Manifest",
     "SampleEntry",
+    "Timings",
     "read_manifest",
     "read_sample",
+    "read_timings",
     "sha256",
     "write_manifest",
     "write_sample",
@@ -201,3 +205,37 @@ def read_manifest(root: str | os.PathLike[str]) -> Manifest:
         return Manifest(content["body_model"], content["generator"], samples)
     except (KeyError, TypeError) as error:
         raise ValueError(f"{path}: malformed manifest ({error})") from None
+
+
+@dataclass(frozen=True)
+class Timings:
+    """The generation log `timings.jsonl` (outside the checksummed samples:
+    wall time differs between runs of the same seed).
+
+    Attributes:
+        seconds: sample id -> wall time of its latest run (s).
+        failed: sample id -> why its simulation failed, for samples whose
+            latest run failed (no file was written for them).
+    """
+
+    seconds: dict[str, float]
+    failed: dict[str, str]
+
+
+def read_timings(root: str | os.PathLike[str]) -> Timings:
+    """Read `DIR/timings.jsonl` (empty when absent). A resumed run may have
+    logged a sample more than once: its latest line counts."""
+    path = Path(root) / "timings.jsonl"
+    seconds: dict[str, float] = {}
+    failed: dict[str, str] = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if not line.strip():
+                continue
+            record = json.loads(line)
+            seconds[record["id"]] = float(record["seconds"])
+            if "failed" in record:
+                failed[record["id"]] = str(record["failed"])
+            else:
+                failed.pop(record["id"], None)
+    return Timings(seconds, failed)

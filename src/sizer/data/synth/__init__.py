@@ -9,7 +9,14 @@ from sizer.data.synth.generate import GENERATOR_VERSION, PRESETS, Preset, plan, 
 from sizer.data.synth.grading import GRADING, Grade, scale_factors
 from sizer.data.synth.outfit import GarmentStats, Outfit, dress
 from sizer.data.synth.scan import scan_like
-from sizer.data.synth.sewing import SEWING, Guide, SewingResult, SewingSettings, simulate_sewing
+from sizer.data.synth.sewing import (
+    SEWING,
+    Guide,
+    SewingResult,
+    SewingSettings,
+    SimulationFailedError,
+    simulate_sewing,
+)
 from sizer.data.synth.sewn import SewnGarmentStats, dress_sewn
 
 __all__ = [
@@ -29,6 +36,7 @@ __all__ = [
     "SewingResult",
     "SewingSettings",
     "SewnGarmentStats",
+    "SimulationFailedError",
     "drape",
     "draw_cloth",
     "dress",

@@ -34,12 +34,13 @@ from sizer.data.store import (
     Manifest,
     SampleEntry,
     read_manifest,
+    read_timings,
     write_manifest,
     write_sample,
 )
 from sizer.data.synth.drape import FAST, DrapeSettings
 from sizer.data.synth.outfit import Outfit, dress
-from sizer.data.synth.sewing import SEWING, SewingSettings
+from sizer.data.synth.sewing import SEWING, SewingSettings, SimulationFailedError
 from sizer.data.synth.sewn import dress_sewn
 from sizer.garments import GARMENT_CLASSES, spec
 from sizer.patterns.sizes import chart_size
@@ -261,29 +262,42 @@ def _start_worker() -> None:
     _WORKER["body"] = body.load("default")
 
 
-def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[str, float]:
+Made = tuple[str, float, str | None]  # sample id, wall time, why it failed (None: written)
+
+
+def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> Made:
     root, entry, outfit, rules, device = job
     started = time.perf_counter()
     if rules.version == "1":
         arrays, _ = dress(_WORKER["body"], outfit, rules.settings, scan=rules.scans)
     else:
-        arrays, _ = dress_sewn(
-            _WORKER["body"], outfit, rules.sewing, scan=rules.scans, device=device
-        )
+        try:
+            arrays, _ = dress_sewn(
+                _WORKER["body"], outfit, rules.sewing, scan=rules.scans, device=device
+            )
+        except SimulationFailedError as error:
+            # Deterministic: the same seed fails the same way, so it is
+            # logged once and left out rather than written half-draped.
+            logger.warning("%s: left out, %s", entry.id, error)
+            return entry.id, time.perf_counter() - started, str(error)
     write_sample(root, entry, arrays)
-    return entry.id, time.perf_counter() - started
+    return entry.id, time.perf_counter() - started, None
 
 
-def _log_timings(root: Path, results: Iterator[tuple[str, float]]) -> None:
-    """Append each finished sample's wall time to `timings.jsonl` (kept
-    outside the checksummed samples; the data card reads it)."""
+def _log_timings(root: Path, results: Iterator[Made]) -> None:
+    """Append each sample's wall time (and why it failed, if it did) to
+    `timings.jsonl` (`sizer.data.store.read_timings`; kept outside the
+    checksummed samples; the data card reads it)."""
     with open(root / "timings.jsonl", "a") as log:
-        for sample_id, seconds in results:
-            log.write(json.dumps({"id": sample_id, "seconds": round(seconds, 3)}) + "\n")
+        for sample_id, seconds, failed in results:
+            record: dict[str, Any] = {"id": sample_id, "seconds": round(seconds, 3)}
+            if failed is not None:
+                record["failed"] = failed
+            log.write(json.dumps(record) + "\n")
             log.flush()
 
 
-def _progress(iterable: Iterator[tuple[str, float]], total: int) -> Iterator[tuple[str, float]]:
+def _progress(iterable: Iterator[Made], total: int) -> Iterator[Made]:
     try:
         from tqdm import tqdm
     except ImportError:  # tqdm ships with sizer; this only guards odd installs
@@ -314,7 +328,10 @@ def synthesize(
 
     Samples already in `out` are kept (a rerun resumes); each new one is
     written atomically. The manifest lists every finished sample of the
-    plan, whichever run made it.
+    plan, whichever run made it. A sample whose simulation blew up
+    (`SimulationFailedError`) is logged as failed in `timings.jsonl` and not
+    tried again by a rerun (it is deterministic); delete its line there to
+    retry it after changing the generator.
     """
     from sizer import body
 
@@ -345,17 +362,19 @@ def synthesize(
     model = body.load("default")
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
+    failed = read_timings(root).failed
     todo = [
         (str(root), entry, outfit, rules, device)
         for entry, outfit in mine
-        if not _is_complete(root / entry.file)
+        if entry.id not in failed and not _is_complete(root / entry.file)
     ]
     logger.info(
-        "%s: %d samples in the plan, %d in this shard, %d to make",
+        "%s: %d samples in the plan, %d in this shard, %d to make (%d failed before)",
         preset,
         len(samples),
         len(mine),
         len(todo),
+        sum(entry.id in failed for entry, _ in mine),
     )
     if todo:
         # Always in fresh worker processes with one thread each, so that a

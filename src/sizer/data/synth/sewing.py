@@ -13,10 +13,20 @@ stretched. Two phases then make the garment:
    particles move slower than 1 cm/s.
 
 The rest shape is each triangle's flat panel coordinates.
+
+A simulation can blow up: Style3D's step occasionally returns non-finite
+positions (seen once, on the last steps of pushing a hood back on an XL
+hoodie), and every step after that crawls, because the cloth's
+self-collision tree then overlaps everything (minutes per step). Every
+step is therefore checked: a hood push that goes bad is let go from its
+last finite state, and any other blow-up, or a garment over its wall-time
+budget, raises `SimulationFailedError` so the generator records the sample
+as failed instead of hanging or writing garbage.
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,7 +37,17 @@ from numpy.typing import NDArray
 from sizer.data.synth.drape import cloth_scene
 from sizer.geometry import MeshBVH, vertex_normals
 
-__all__ = ["SEWING", "Guide", "SewingResult", "SewingSettings", "push_out", "simulate_sewing"]
+__all__ = [
+    "SEWING",
+    "Guide",
+    "SewingResult",
+    "SewingSettings",
+    "SimulationFailedError",
+    "push_out",
+    "simulate_sewing",
+]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -54,6 +74,7 @@ class SewingSettings:
     contact_margin: float = 0.005  # m: contact detection gap beyond the particle radius
     start_clearance: float = 0.008  # m: start vertices closer to the body are pushed out to this
     spacing: float = 0.015  # m: edge length of the sewn meshes
+    max_seconds: float = 600.0  # wall time one garment may take before it counts as failed
 
 
 SEWING = SewingSettings()
@@ -97,6 +118,11 @@ def _turned(
     return turned
 
 
+class SimulationFailedError(RuntimeError):
+    """The cloth simulation blew up (non-finite positions) or ran over its
+    wall-time budget; the garment has no usable drape."""
+
+
 @dataclass(frozen=True)
 class SewingResult:
     """Attributes:
@@ -104,6 +130,8 @@ class SewingResult:
     settled: whether the speed criterion was met; p99_speed (m/s) at the end.
     closing_seconds, settle_seconds: wall time per phase.
     settle_frames: frames of the settling phase.
+    guide_steps: steps of the guide done (fewer than asked when it was let
+        go early because the simulation blew up).
     """
 
     vertices: NDArray[np.float32]
@@ -113,6 +141,7 @@ class SewingResult:
     settle_seconds: float
     settle_frames: int
     history: list[float] = field(default_factory=list)
+    guide_steps: int = 0
 
 
 def push_out(
@@ -149,15 +178,45 @@ def push_out(
     return moved, int(touched.sum())
 
 
-def _guide(scene: Any, masses: NDArray[np.float32], guide: Guide) -> None:
-    """Turn the guided vertices step by step (held: zero mass), then let go."""
+def _positions(scene: Any) -> NDArray[np.float32]:
+    positions: NDArray[np.float32] = scene.current.particle_q.numpy()
+    return positions
+
+
+class _Watch:
+    """Checks each step of one garment: finite positions, wall time."""
+
+    def __init__(self, max_seconds: float) -> None:
+        self.started = time.perf_counter()
+        self.max_seconds = max_seconds
+
+    def step(self, scene: Any, dt: float, phase: str, step: int) -> bool:
+        """One step; False when it left non-finite positions."""
+        scene.step(dt)
+        if time.perf_counter() - self.started > self.max_seconds:
+            raise SimulationFailedError(
+                f"over the {self.max_seconds:.0f} s budget in the {phase} phase (step {step})"
+            )
+        return bool(np.isfinite(_positions(scene)).all())
+
+    def checked(self, scene: Any, dt: float, phase: str, step: int) -> None:
+        if not self.step(scene, dt, phase, step):
+            raise SimulationFailedError(f"non-finite positions in the {phase} phase (step {step})")
+
+
+def _guide(scene: Any, masses: NDArray[np.float32], guide: Guide, watch: _Watch) -> int:
+    """Turn the guided vertices step by step (held: zero mass), then let go.
+    Returns the steps done: a step that blows up is undone and the guide
+    let go there."""
     model = scene.model
     pinned = masses.copy()
     pinned[guide.vertices] = 0.0
     model.particle_mass.assign(pinned)
-    first = scene.current.particle_q.numpy()[guide.vertices].astype(np.float64)
+    first = _positions(scene)[guide.vertices].astype(np.float64)
+    done = 0
     for step in range(1, guide.steps + 1):
-        positions = scene.current.particle_q.numpy()
+        positions = _positions(scene)
+        last_good = positions.copy()
         progress = step / guide.steps
         turned = _turned(first, guide.pivot, guide.axis, guide.angle * progress)
         positions[guide.vertices] = guide.pivot + (turned - guide.pivot) * (
@@ -167,9 +226,14 @@ def _guide(scene: Any, masses: NDArray[np.float32], guide: Guide) -> None:
         velocity = scene.current.particle_qd.numpy()
         velocity[guide.vertices] = 0.0
         scene.current.particle_qd.assign(velocity)
-        scene.step(guide.dt)
+        if not watch.step(scene, guide.dt, "guide", step):
+            logger.warning("guide: non-finite positions at step %d; let go there", step)
+            scene.current.particle_q.assign(last_good)
+            break
+        done = step
     model.particle_mass.assign(masses)
     scene.current.particle_qd.zero_()
+    return done
 
 
 def simulate_sewing(
@@ -194,12 +258,17 @@ def simulate_sewing(
         held: vertices held in place while the seams close (a waistband).
         device: "cpu" or a warp CUDA device ("cuda", "cuda:0").
         guide: vertices to move by hand after closing (a hood pushed back).
+
+    Raises:
+        SimulationFailedError: the cloth blew up while closing or settling, or
+            the garment took longer than `settings.max_seconds`.
     """
     scene = cloth_scene(
         collider_vertices, collider_faces, start, faces, rest, stiffness_scale, settings, device
     )
     model, solver = scene.model, scene.solver
     masses = model.particle_mass.numpy()
+    watch = _Watch(settings.max_seconds)
 
     started = time.perf_counter()
     model.set_gravity((0.0, 0.0, 0.0))
@@ -208,8 +277,8 @@ def simulate_sewing(
         pinned = masses.copy()
         pinned[held] = 0.0
         model.particle_mass.assign(pinned)
-    for _ in range(settings.closing_steps):
-        scene.step(settings.closing_dt)
+    for step in range(1, settings.closing_steps + 1):
+        watch.checked(scene, settings.closing_dt, "closing", step)
         velocity = scene.current.particle_qd.numpy()
         speed = np.linalg.norm(velocity, axis=1)
         fast = speed > settings.closing_speed
@@ -222,13 +291,14 @@ def simulate_sewing(
     scene.current.particle_qd.zero_()
     model.set_gravity((0.0, 0.0, -9.81))
     started = time.perf_counter()
+    guide_steps = 0
     if guide is not None and len(guide.vertices):
-        _guide(scene, masses, guide)
+        guide_steps = _guide(scene, masses, guide, watch)
     history: list[float] = []
     speed_p99 = float("inf")
     frame = 0
     for frame in range(1, settings.settle_frames + 1):
-        scene.step(settings.settle_dt)
+        watch.checked(scene, settings.settle_dt, "settling", frame)
         if frame % 5 == 0 or frame == settings.settle_frames:
             speed_p99 = scene.p99_speed()
             history.append(speed_p99)
@@ -242,4 +312,5 @@ def simulate_sewing(
         settle_seconds=time.perf_counter() - started,
         settle_frames=frame,
         history=history,
+        guide_steps=guide_steps,
     )

@@ -83,6 +83,9 @@ class SewnGarmentStats:
     registration_to_drape: float  # m, mean: template vertices to the drape
     drape_to_registration: float  # m, mean: drape vertices to the registered template
     drape_vertices: int
+    # Steps a hood was pushed back before it was let go (None: no hood);
+    # fewer than the guide's steps when the push blew up and was undone.
+    guided_steps: int | None = None
     # Wall time stays out of the sample files (same seed, same bytes).
     seconds: dict[str, float] = field(default_factory=dict, compare=False)
 
@@ -327,6 +330,7 @@ def _drape_garment(
         registration_to_drape=to_drape,
         drape_to_registration=from_drape,
         drape_vertices=len(draped),
+        guided_steps=None if guide is None else result.guide_steps,
         seconds=seconds,
     )
     return draped, sewn, registered, stats
