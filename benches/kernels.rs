@@ -1,7 +1,8 @@
 //! Criterion benches for every kernel of the Rust core, on the workloads of
 //! the README's benchmark table: an SMPL-sized body surrogate (6,890 v / 13,776 f), 7,000 query
 //! points 0-30 mm off it, 64 body/query pairs, gather-sum at m = 7,000,
-//! n = 6,890, K = 50, and a 300k-vertex OBJ.
+//! n = 6,890, K = 50, a 300k-vertex OBJ, and a 300k-point cloud (k-d tree,
+//! components) queried by 13,348 points, a body's worth.
 
 use std::hint::black_box;
 
@@ -13,6 +14,7 @@ use sizer::io::{MeshData, PlyFormat, parse_obj, parse_ply, write_obj, write_ply}
 use sizer::measures::{
     face_normals, surface_area, surface_area_batched, vertex_error_batched, vertex_normals,
 };
+use sizer::points::{PointTree, cloud_components, mesh_components};
 use sizer::shapes::body_like;
 
 /// Deterministic pseudo-random numbers in [0, 1).
@@ -186,5 +188,34 @@ fn io(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closest, measures, gather, graph, io);
+fn points(c: &mut Criterion) {
+    let flat = uniform(3 * 300_000, 7);
+    let cloud: Vec<[f32; 3]> = flat.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+    let queries: Vec<[f32; 3]> = uniform(3 * 13_348, 8)
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let mut group = c.benchmark_group("points");
+    group.sample_size(20);
+    group.bench_function("point_tree_build_300k", |b| {
+        b.iter(|| PointTree::new(black_box(&cloud)).unwrap())
+    });
+    let tree = PointTree::new(&cloud).unwrap();
+    group.bench_function("nearest_13348_in_300k", |b| {
+        b.iter(|| tree.nearest(black_box(&queries), 1).unwrap())
+    });
+    group.bench_function("knn12_13348_in_300k", |b| {
+        b.iter(|| tree.nearest(black_box(&queries), 12).unwrap())
+    });
+    group.bench_function("cloud_components_300k", |b| {
+        b.iter(|| cloud_components(black_box(&cloud), 0.01).unwrap())
+    });
+    let (vertices, faces) = body_like(84, 82, 0);
+    group.bench_function("mesh_components_13776", |b| {
+        b.iter(|| mesh_components(black_box(&faces), vertices.len()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, closest, measures, gather, graph, io, points);
 criterion_main!(benches);

@@ -1,5 +1,6 @@
 //! The Rust core of `sizer`: mesh IO, closest points and signed distance over
-//! a BVH, mesh measures, gather-sum and mesh-graph geodesics.
+//! a BVH, nearest neighbours and components of point sets, mesh measures,
+//! gather-sum and mesh-graph geodesics.
 //!
 //! Everything here is plain Rust over slices so that `cargo test` and the
 //! Criterion benches build without Python; `py/` (feature `python`) is the
@@ -12,6 +13,7 @@ pub mod graph;
 pub mod io;
 pub mod measures;
 pub mod mesh;
+pub mod points;
 pub mod shapes;
 pub mod triangle;
 

@@ -8,6 +8,7 @@ mod gather;
 mod graph;
 mod io;
 mod measures;
+mod points;
 mod shapes;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -104,6 +105,9 @@ type QueryRows<'a> = (&'a [[f32; 3]], &'a [[u32; 3]], &'a [[f32; 3]]);
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<bvh::PyMeshBvh>()?;
+    m.add_class::<points::PyPointTree>()?;
+    m.add_function(wrap_pyfunction!(points::mesh_components, m)?)?;
+    m.add_function(wrap_pyfunction!(points::cloud_components, m)?)?;
     m.add_function(wrap_pyfunction!(io::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(io::save_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(bvh::closest_points_batched, m)?)?;

@@ -8,15 +8,18 @@ from numpy.typing import NDArray
 
 __all__ = [
     "MeshBVH",
+    "PointTree",
     "__version__",
     "body_like",
     "closest_points_batched",
+    "cloud_components",
     "face_normals",
     "gather_sum",
     "gather_sum_backward",
     "geodesic_distances",
     "geodesic_knn",
     "load_mesh",
+    "mesh_components",
     "mesh_edges",
     "num_threads",
     "save_mesh",
@@ -45,6 +48,15 @@ class MeshBVH:
     def closest_points(self, points: _F32) -> tuple[_F32, _F32, _I64, _F32]: ...
     def signed_distances(self, points: _F32) -> _F32: ...
 
+@final
+class PointTree:
+    def __new__(cls, points: _F32) -> PointTree: ...
+    @property
+    def num_points(self) -> int: ...
+    def nearest(self, queries: _F32, k: int) -> tuple[_I64, _F32]: ...
+
+def mesh_components(faces: _I32, vertex_count: int) -> _I64: ...
+def cloud_components(points: _F32, cell: float) -> _I64: ...
 def load_mesh(path: str) -> tuple[_F32, _I32, _F32 | None, _F32 | None, _I32 | None]: ...
 def save_mesh(
     path: str,

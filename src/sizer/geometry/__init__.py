@@ -1,11 +1,19 @@
-"""Geometry kernels on triangle meshes: closest points and signed distance,
-measures, gather-sum and mesh-graph geodesics. Batched forms take
+"""Geometry kernels on triangle meshes and point sets: closest points and
+signed distance, nearest neighbours, components, measures, gather-sum and
+mesh-graph geodesics. Batched forms take
 `(B, V, 3)` vertices sharing one `(F, 3)` face array."""
 
 from sizer.geometry.closest import ClosestPoints, MeshBVH, closest_points, signed_distances
 from sizer.geometry.gather import GatherSum, gather_sum, gather_sum_backward, torch_gather_sum
 from sizer.geometry.graph import GeodesicNeighbours, geodesic_distances, geodesic_knn, mesh_edges
 from sizer.geometry.measures import face_normals, surface_area, vertex_error, vertex_normals
+from sizer.geometry.points import (
+    Neighbours,
+    PointTree,
+    cloud_components,
+    cloud_normals,
+    mesh_components,
+)
 from sizer.geometry.sections import girth, hull_perimeter, plane_section
 from sizer.geometry.shapes import body_like, points_near_surface, sample_surface, uv_sphere
 
@@ -14,8 +22,12 @@ __all__ = [
     "GatherSum",
     "GeodesicNeighbours",
     "MeshBVH",
+    "Neighbours",
+    "PointTree",
     "body_like",
     "closest_points",
+    "cloud_components",
+    "cloud_normals",
     "face_normals",
     "gather_sum",
     "gather_sum_backward",
@@ -23,6 +35,7 @@ __all__ = [
     "geodesic_knn",
     "girth",
     "hull_perimeter",
+    "mesh_components",
     "mesh_edges",
     "plane_section",
     "points_near_surface",
