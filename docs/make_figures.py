@@ -173,10 +173,38 @@ def sewn_grid(
     sheet.save(OUT / "sewn_sizes.png")
 
 
+def registration_figure(seed: int = 4) -> None:
+    """A raw capture registered: an average adult sewn into a shirt over
+    trousers (needs the sim extra), its scan-like mesh made a scanner's
+    (holes, floor, a random heading, millimetres, Y up), registered and
+    drawn by `sizer register`'s writer."""
+    import tempfile
+
+    from sizer.apps.register import write_registration
+    from sizer.data.synth import Outfit
+    from sizer.data.synth.capture import scanner_mesh
+    from sizer.data.synth.sewn import dress_sewn
+    from sizer.registration import register
+
+    model = body.load("default")
+    betas = spread_of_shapes(model, 3).double().numpy()[1]
+    outfit = Outfit("scan", betas, np.zeros((model.num_joints, 3)), {"shirt": "L", "pants": "L"}, 0)
+    arrays, _ = dress_sewn(model, outfit, scan=True)
+    with torch.no_grad():
+        out = model(betas=torch.as_tensor(betas, dtype=torch.float32)[None])
+    joints = {name: out.joints[0, i].double().numpy() for i, name in enumerate(model.joint_names)}
+    capture = scanner_mesh(arrays["scan/vertices"], arrays["scan/faces"], joints, seed=seed)
+    registration = register(capture.vertices, capture.faces, model)
+    with tempfile.TemporaryDirectory() as folder:
+        write_registration(folder, registration, capture.vertices, capture.faces, model)
+        (OUT / "registration.png").write_bytes((Path(folder) / "registration.png").read_bytes())
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     garment_grid()
     sewn_grid()
+    registration_figure()
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -16,12 +17,31 @@ from sizer.data import SIZES
 __all__ = ["add_commands"]
 
 
-def _registered_mesh(path: Path, body: Any) -> Any:
+def _registered_mesh(path: Path, body: Any, out: Path | None = None) -> Any:
+    """The mesh at `path` as a registration to `body`: as it is when it has
+    the body's vertex count, else a raw scan registered first (its
+    registration files written to OUT/registration when `out` is given)."""
     from sizer import io
     from sizer.apps.parse import check_registration
+    from sizer.apps.register import write_registration
+    from sizer.registration import register
 
     mesh = io.load_mesh(path)
-    return check_registration(mesh.vertices, body, name=str(path))
+    if len(mesh.vertices) == body.num_vertices:
+        return check_registration(mesh.vertices, body, name=str(path))
+    faces = mesh.faces if len(mesh.faces) else None
+    registration = register(mesh.vertices, faces, body, progress=True)
+    where = ""
+    if out is not None:
+        write_registration(out / "registration", registration, mesh.vertices, faces, body)
+        where = f"; wrote {out / 'registration'}"
+    state = "registered" if registration.converged else "registered (did not converge)"
+    print(
+        f"{path}: {len(mesh.vertices)} vertices, not the body's {body.num_vertices}: "
+        f"a raw scan, {state}: {registration.message}{where}",
+        file=sys.stderr,
+    )
+    return registration.vertices
 
 
 def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
@@ -59,7 +79,7 @@ def _parse(args: argparse.Namespace) -> int:
 
     body = default_body()
     classes = _classes(args)
-    parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, body)
+    parsed = parse_mesh(_registered_mesh(args.mesh, body, args.out), classes, body)
     args.out.mkdir(parents=True, exist_ok=True)
     faces = body.faces.numpy()
     io.save_mesh(args.out / "body.obj", parsed.body, faces)
@@ -107,7 +127,8 @@ def _resize_mesh(args: argparse.Namespace) -> int:
 
     body = default_body()
     classes = _classes(args)
-    result = resize_mesh(_registered_mesh(args.mesh, body), classes, args.to, args.size_in, body)
+    registration = _registered_mesh(args.mesh, body, args.out)
+    result = resize_mesh(registration, classes, args.to, args.size_in, body)
     args.out.mkdir(parents=True, exist_ok=True)
     io.save_mesh(args.out / "body.obj", result.parsed.body, body.faces.numpy())
     written = ["body.obj"]
@@ -145,6 +166,80 @@ def _recommend(args: argparse.Namespace) -> int:
     return 0
 
 
+def _body_model(args: argparse.Namespace) -> Any:
+    from sizer import body
+
+    return body.load(args.body)
+
+
+def _register_scan(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
+    """(the registration, the scan's vertices, its faces or None)."""
+    from sizer.apps.register import load_scan_file
+    from sizer.registration import register
+
+    vertices, faces = load_scan_file(args.scan)
+    registration = register(vertices, faces, body, units=args.units, up=args.up, progress=True)
+    return registration, vertices, faces
+
+
+def _register(args: argparse.Namespace) -> int:
+    from sizer.apps.register import write_registration
+
+    body = _body_model(args)
+    registration, vertices, faces = _register_scan(args, body)
+    written = write_registration(args.out, registration, vertices, faces, body)
+    if not registration.converged:
+        print(f"sizer register: warning: did not converge: {registration.message}", file=sys.stderr)
+    print(
+        f"registered {args.scan} ({registration.units}, up {registration.up}) in "
+        f"{registration.seconds['total']:.0f} s: {registration.message}; wrote "
+        f"{', '.join(written)} to {args.out}"
+    )
+    return 0
+
+
+def _measure(args: argparse.Namespace) -> int:
+    from sizer.body import measure
+
+    body = _body_model(args)
+    registration, _, _ = _register_scan(args, body)
+    measured = measure(
+        registration.body_vertices,
+        body.faces.numpy(),
+        registration.joints,
+        body.joint_names,
+        body.region_labels.numpy(),
+    ).as_dict()
+    if args.json:
+        print(json.dumps(measured))
+    else:
+        for name, value in measured.items():
+            print(f"{name.removesuffix('_cm').replace('_', ' '):>15}: {value:6.1f} cm")
+    if not registration.converged:
+        print(f"sizer measure: warning: did not converge: {registration.message}", file=sys.stderr)
+    return 0
+
+
+def _scan_options(parser: argparse.ArgumentParser) -> None:
+    from sizer.registration import AXES, UNITS
+
+    parser.add_argument(
+        "--units",
+        choices=("auto", *UNITS),
+        default="auto",
+        help="the scan's units (default: auto, from its height)",
+    )
+    parser.add_argument(
+        "--up",
+        choices=("auto", *AXES),
+        default="auto",
+        help="the scan's up axis (default: auto, its longest axis)",
+    )
+    parser.add_argument(
+        "--body", default="default", help="body model: default or an SMPL .pkl/.npz file"
+    )
+
+
 def _demo(args: argparse.Namespace) -> int:
     from sizer.apps.demo import run_demo
 
@@ -171,11 +266,12 @@ def add_commands(commands: Any) -> None:
         "parse",
         help="split a clothed mesh into garment layers and the body under them",
         description="Parse MESH (an .obj/.ply registered to the body model: same vertex "
-        "count and order) with the shipped pose/shape regressors and ParserNets; write the "
-        "body under the clothing, the smooth body, each garment (OBJ) and parse.json "
-        "(betas, pose, trans) to OUT.",
+        "count and order; any other mesh or point cloud is taken as a raw scan and registered "
+        "first, like `sizer register`, into OUT/registration) with the shipped pose/shape "
+        "regressors and ParserNets; write the body under the clothing, the smooth body, each "
+        "garment (OBJ) and parse.json (betas, pose, trans) to OUT.",
     )
-    parse.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
+    parse.add_argument("mesh", type=Path, help="clothed mesh: a registration or a raw scan")
     parse.add_argument("-o", "--out", type=Path, required=True, help="output directory")
     parse.add_argument(
         "--classes", nargs="+", metavar="CLASS", help="the garments worn (one upper, one lower)"
@@ -203,7 +299,7 @@ def add_commands(commands: Any) -> None:
         "to each size of --to on the parsed body; write the body, the parsed garments and "
         "OUT/<class>-<size>.obj.",
     )
-    tandem.add_argument("mesh", type=Path, help="clothed mesh registered to the body model")
+    tandem.add_argument("mesh", type=Path, help="clothed mesh: a registration or a raw scan")
     tandem.add_argument("--classes", nargs="+", metavar="CLASS", help="the garments worn")
     _size_options(tandem)
     tandem.add_argument("-o", "--out", type=Path, required=True, help="output directory")
@@ -218,7 +314,9 @@ def add_commands(commands: Any) -> None:
         "cling; print the fit measures behind it.",
     )
     advise.add_argument("--class", dest="garment_class", required=True, help="garment class")
-    advise.add_argument("--mesh", type=Path, help="a clothed mesh of the person (parsed)")
+    advise.add_argument(
+        "--mesh", type=Path, help="a clothed mesh of the person, registration or raw scan (parsed)"
+    )
     advise.add_argument(
         "--also", nargs="+", metavar="CLASS", help="with --mesh: the other garment worn"
     )
@@ -230,6 +328,35 @@ def add_commands(commands: Any) -> None:
     )
     _body_options(advise)
     advise.set_defaults(run=_recommend)
+
+    scan_help = "a raw scan: a mesh or point cloud (.obj/.ply) in m, cm or mm, any up axis"
+    register = commands.add_parser(
+        "register",
+        help="register a raw scan to the body model (SMPL+D)",
+        description="Fit the body model's pose and shape to SCAN (a body-scanner or "
+        "photogrammetry mesh, or a point cloud with no faces; units, up axis, facing, floor "
+        "and debris are found), then per-vertex offsets onto it; write OUT/registration.obj "
+        "(the body's topology, body frame: metres, Z up, facing -Y), body.obj (the smooth "
+        "body), registration.json (betas, pose, trans, scan_to_body, units and up used, "
+        "residuals in mm, unexplained share, seconds) and registration.png.",
+    )
+    register.add_argument("scan", type=Path, help=scan_help)
+    register.add_argument("-o", "--out", type=Path, required=True, help="output directory")
+    _scan_options(register)
+    register.set_defaults(run=_register)
+
+    measure = commands.add_parser(
+        "measure",
+        help="body measurements (cm) of a scan or registration",
+        description="Register SCAN (a raw scan or a mesh already registered to the body "
+        "model) and print the tape-measure body measurements of the body under it, in cm: "
+        "height, chest, underbust, waist, hip, thigh, knee, calf, upper arm, wrist, neck, "
+        "shoulder width, arm length, inseam.",
+    )
+    measure.add_argument("scan", type=Path, help=scan_help)
+    measure.add_argument("--json", action="store_true", help="print one JSON object")
+    _scan_options(measure)
+    measure.set_defaults(run=_measure)
 
     demo = commands.add_parser(
         "demo",

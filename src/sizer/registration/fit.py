@@ -1,0 +1,404 @@
+"""Pose and shape of the body model fitted to a prepared scan.
+
+Three stages, each Adam over the model's parameters against robust
+(Geman-McClure) point-to-surface distances both ways, correspondences
+found anew every step with the Rust kernels and rejected when too far or
+when the normals disagree:
+
+1. **facing**: the body is tried turned to `yaws` headings about the up
+   axis, each fitted briefly (rotation, translation, shape; the pose held
+   at the model's rest pose), and the heading that fits best is kept. A
+   body seen from behind fits a chamfer almost as well as from the front
+   (on one of the tiny preset's subjects the back won by 15 %), so the
+   feet decide the side first: a standing person's feet reach forward of
+   the shins (4-10 cm on every capture tried), and only headings within
+   90° of that direction are tried.
+2. **coarse**: rotation, translation, shape and the pose of the trunk,
+   hips, shoulders and knees, under a strong pose prior.
+3. **fine**: every joint, a weaker prior, tighter rejection.
+
+Clothing: the scan's surface is the clothed one. The body is pulled onto
+the scan only where it sticks out of it (signed distance, where the scan
+is a mesh) and on skin regions (head, hands, forearms, feet); the scan is
+pulled onto the body everywhere, robustly, so loose cloth draws the body
+out only a little.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer.body import REGIONS, BodyModel
+from sizer.geometry import MeshBVH, PointTree, face_normals, vertex_normals
+from sizer.registration.scan import PreparedScan
+
+__all__ = [
+    "FIT",
+    "BodyFit",
+    "FitSettings",
+    "Progress",
+    "feet_forward",
+    "fit_body",
+    "fit_steps",
+    "yaw_rotation",
+]
+
+# Regions usually uncovered: the body is pulled onto the scan there even
+# where it lies inside it.
+SKIN = ("head", "hand", "lower_arm", "foot")
+# After the facing search, a scan with more than NOT_A_PERSON of its points
+# farther than FAR from the best body is not a person (or not one standing).
+FAR = 0.1
+NOT_A_PERSON = 0.3
+# Joints posed in the coarse stage (the trunk and the limbs' first joints).
+COARSE_JOINTS = (
+    "spine1",
+    "spine2",
+    "spine3",
+    "neck",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_collar",
+    "right_collar",
+    "left_shoulder",
+    "right_shoulder",
+)
+
+
+class Progress(Protocol):
+    def update(self, n: int = 1) -> object: ...
+
+
+@dataclass(frozen=True)
+class Stage:
+    steps: int
+    learning_rate: float
+    sigma: float  # m: the Geman-McClure scale
+    max_distance: float  # m: correspondences farther than this are dropped
+    pose_prior: float
+    shape_prior: float
+    scan_samples: int  # scan points pulled onto the body per step
+    body_samples: int  # body vertices pulled onto the scan per step
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Attributes: yaws tried in the facing search; the three stages;
+    min_cosine: correspondences whose normals make a smaller |cos| are
+    dropped (|·|: a scan's orientation is not trusted)."""
+
+    yaws: int = 8
+    facing: Stage = Stage(25, 0.04, 0.05, 0.3, 0.0, 1e-3, 1500, 1500)
+    coarse: Stage = Stage(100, 0.02, 0.04, 0.15, 1e-3, 1e-3, 6000, 4000)
+    fine: Stage = Stage(80, 0.01, 0.02, 0.08, 2e-4, 5e-4, 12000, 4000)
+    min_cosine: float = 0.3
+    cloth_weight: float = 0.05  # of a scan point outside the body, off the skin regions
+
+
+FIT = FitSettings()
+
+
+@dataclass(frozen=True)
+class BodyFit:
+    """Attributes (the prepared scan's frame):
+    betas: (S,); pose: (J, 3) axis-angle, joint 0 the global rotation;
+    trans: (3,).
+    vertices: (V, 3) the fitted body; joints: (J, 3).
+    yaw: heading (rad about +z) the facing search chose; yaws: the
+        headings tried and yaw_scores their fit errors.
+    seconds: wall time per stage.
+    """
+
+    betas: NDArray[np.float32]
+    pose: NDArray[np.float32]
+    trans: NDArray[np.float32]
+    vertices: NDArray[np.float32]
+    joints: NDArray[np.float32]
+    yaw: float
+    yaws: list[float]
+    yaw_scores: list[float]
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+FOOT_BAND = 0.07  # m above the lowest scan point: the feet
+SHIN_BAND = (0.2, 0.4)  # m: the shins
+MIN_FOOT_REACH = 0.02  # m: a smaller reach says nothing about the facing
+
+
+def feet_forward(samples: NDArray[np.float32]) -> NDArray[np.float64] | None:
+    """The horizontal direction (2,) the feet point to, from the shins'
+    centroid to the feet's, or None when they do not reach out enough to
+    tell (feet cut off, a long dress)."""
+    heights = samples[:, 2] - samples[:, 2].min()
+    feet = heights < FOOT_BAND
+    shins = (heights > SHIN_BAND[0]) & (heights < SHIN_BAND[1])
+    if feet.sum() < 20 or shins.sum() < 20:
+        return None
+    reach = samples[feet, :2].mean(axis=0) - samples[shins, :2].mean(axis=0)
+    length = float(np.linalg.norm(reach))
+    if length < MIN_FOOT_REACH:
+        return None
+    direction: NDArray[np.float64] = reach.astype(np.float64) / length
+    return direction
+
+
+def yaw_rotation(angle: float) -> NDArray[np.float64]:
+    """(3, 3) rotation by `angle` about +z."""
+    cos, sin = math.cos(angle), math.sin(angle)
+    return np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
+
+
+class ScanSurface:
+    """Closest points on the scan: over its BVH (a mesh) or its k-d tree
+    (a point cloud), with the normals there."""
+
+    def __init__(self, scan: PreparedScan) -> None:
+        self.scan = scan
+        if scan.faces is not None:
+            self.bvh: MeshBVH | None = MeshBVH(scan.vertices, scan.faces)
+            self.face_normals = face_normals(scan.vertices, scan.faces)
+            self.tree: PointTree | None = None
+        else:
+            self.bvh = None
+            self.tree = PointTree(scan.samples)
+
+    def closest(
+        self, points: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
+        """(closest points (P, 3), distances (P,), normals there (P, 3))."""
+        if self.bvh is not None:
+            found = self.bvh.closest_points(points)
+            return found.points, found.distances, self.face_normals[found.face_ids]
+        assert self.tree is not None
+        near = self.tree.nearest(points, 1)
+        index = near.indices[:, 0]
+        return self.scan.samples[index], near.distances[:, 0], self.scan.normals[index]
+
+    def signed(self, points: NDArray[np.float32]) -> NDArray[np.float32] | None:
+        """Signed distances (negative inside), or None for a point cloud."""
+        return None if self.bvh is None else self.bvh.signed_distances(points)
+
+
+def _geman_mcclure(squared: torch.Tensor, sigma: float) -> torch.Tensor:
+    return squared / (squared + sigma**2)
+
+
+def _cosines(a: NDArray[np.float32], b: NDArray[np.float32]) -> NDArray[np.float32]:
+    cosines: NDArray[np.float32] = np.abs(np.einsum("pc,pc->p", a, b))
+    return cosines
+
+
+class _Objective:
+    """The data terms of one stage, for a batch of bodies (B, V, 3)."""
+
+    def __init__(
+        self,
+        model: BodyModel,
+        surface: ScanSurface,
+        settings: FitSettings,
+        rng: np.random.Generator,
+    ) -> None:
+        self.faces = model.faces.numpy().astype(np.int32)
+        self.faces_torch = model.faces.long()
+        labels = model.region_labels.numpy()
+        self.skin: NDArray[np.bool_] = np.isin(labels, [REGIONS.index(name) for name in SKIN])
+        self.skin_faces: NDArray[np.bool_] = np.all(self.skin[self.faces], axis=1)
+        self.surface = surface
+        self.settings = settings
+        self.rng = rng
+
+    def __call__(self, vertices: torch.Tensor, stage: Stage, clothed: bool = True) -> torch.Tensor:
+        """(B,) the robust mean distance both ways of each body."""
+        scan = self.surface.scan
+        samples = scan.samples
+        if stage.scan_samples < len(samples):
+            chosen = self.rng.choice(len(samples), stage.scan_samples, replace=False)
+            samples, sample_normals = samples[chosen], scan.normals[chosen]
+        else:
+            sample_normals = scan.normals
+        losses = []
+        detached = vertices.detach().numpy()
+        for body, body_vertices in zip(vertices, detached, strict=True):
+            # Scan -> body: each scan sample to its closest body point.
+            bvh = MeshBVH(body_vertices, self.faces)
+            found = bvh.closest_points(samples)
+            normals = face_normals(body_vertices, self.faces)[found.face_ids]
+            keep = (found.distances < stage.max_distance) & (
+                _cosines(normals, sample_normals) > self.settings.min_cosine
+            )
+            weight = np.ones(len(samples))
+            if clothed:
+                # Scan outside the body may be cloth: it pulls the body out
+                # only a little, unless it lies on bare skin.
+                outside = bvh.signed_distances(samples) > 0
+                weight[outside & ~self.skin_faces[found.face_ids]] = self.settings.cloth_weight
+            corners = body[self.faces_torch[torch.from_numpy(found.face_ids[keep])]]  # (K, 3, 3)
+            barycentric = torch.from_numpy(found.barycentric[keep])[..., None]
+            on_body = (corners * barycentric).sum(dim=1)
+            squared = (on_body - torch.from_numpy(samples[keep])).square().sum(dim=1)
+            robust = _geman_mcclure(squared, stage.sigma) * torch.from_numpy(weight[keep])
+            to_body = robust.sum() / len(samples)
+            # Body -> scan: a subset of body vertices to the scan.
+            count = min(stage.body_samples, len(body_vertices))
+            picked = np.sort(self.rng.choice(len(body_vertices), count, replace=False))
+            points, distances, scan_normals = self.surface.closest(body_vertices[picked])
+            body_normals = vertex_normals(body_vertices, self.faces)[picked]
+            keep = (distances < stage.max_distance) & (
+                _cosines(body_normals, scan_normals) > self.settings.min_cosine
+            )
+            if clothed:
+                signed = self.surface.signed(body_vertices[picked])
+                if signed is not None:
+                    # Under clothing the body may lie inside the scan; it is
+                    # pulled on only where it sticks out, or on bare skin.
+                    keep &= (signed > 0) | self.skin[picked]
+            pulled = torch.from_numpy(picked[keep])
+            squared = (body[pulled] - torch.from_numpy(points[keep])).square().sum(dim=1)
+            to_scan = _geman_mcclure(squared, stage.sigma).sum() / count
+            losses.append(to_body + to_scan)
+        return torch.stack(losses)
+
+
+def _shape_prior(betas: torch.Tensor, precision: torch.Tensor) -> torch.Tensor:
+    """(B,) Mahalanobis norm² of β under the model's shape distribution."""
+    return torch.einsum("bi,ij,bj->b", betas, precision, betas)
+
+
+def _run_stage(
+    model: BodyModel,
+    objective: _Objective,
+    stage: Stage,
+    betas: torch.Tensor,
+    pose: torch.Tensor,
+    trans: torch.Tensor,
+    free_joints: NDArray[np.bool_],
+    precision: torch.Tensor,
+    progress: Progress | None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Adam over (betas, pose, trans) of a batch; joints not in
+    `free_joints` keep their pose (joint 0, the global rotation, is always
+    free)."""
+    betas = betas.clone().requires_grad_(True)
+    pose = pose.clone().requires_grad_(True)
+    trans = trans.clone().requires_grad_(True)
+    mask = torch.from_numpy(free_joints.astype(np.float32))[None, :, None]
+    optimiser = torch.optim.Adam([betas, pose, trans], lr=stage.learning_rate)
+    for _ in range(stage.steps):
+        optimiser.zero_grad()
+        vertices = model(betas=betas, pose=pose, trans=trans).vertices
+        loss = objective(vertices, stage)
+        loss = loss + stage.shape_prior * _shape_prior(betas, precision)
+        loss = loss + stage.pose_prior * pose[:, 1:].square().sum(dim=(1, 2))
+        torch.autograd.backward(loss.sum())
+        assert pose.grad is not None
+        pose.grad *= mask
+        optimiser.step()
+        if progress is not None:
+            progress.update(1)
+    return betas.detach(), pose.detach(), trans.detach()
+
+
+def fit_steps(settings: FitSettings = FIT) -> int:
+    """Optimiser steps `fit_body` takes (for a progress bar)."""
+    return settings.facing.steps + settings.coarse.steps + settings.fine.steps
+
+
+def fit_body(
+    model: BodyModel,
+    scan: PreparedScan,
+    settings: FitSettings = FIT,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> BodyFit:
+    """Fit pose and shape of `model` to a prepared scan (metres, Z up).
+
+    The model must stand Z up (its rest pose facing -Y, as the default
+    body and SMPL converted to Z up do). `progress` is told of every
+    optimiser step (`update(1)`, e.g. a tqdm bar).
+
+    Raises:
+        ValueError: the best heading's body leaves more than `NOT_A_PERSON`
+            of the scan farther than `FAR` (not a standing person).
+    """
+    rng = np.random.default_rng(seed)
+    surface = ScanSurface(scan)
+    objective = _Objective(model, surface, settings, rng)
+    dtype = model.template.dtype
+    precision = torch.linalg.inv(torch.as_tensor(model.data.betas_cov, dtype=dtype))
+    joints = model.num_joints
+    seconds: dict[str, float] = {}
+
+    started = time.perf_counter()
+    yaws = [2 * math.pi * k / settings.yaws for k in range(settings.yaws)]
+    feet = feet_forward(scan.samples)
+    if feet is not None:
+        # The model faces -Y at yaw 0: a heading's forward is (sin, -cos).
+        yaws = [a for a in yaws if math.sin(a) * feet[0] - math.cos(a) * feet[1] > 0]
+    batch = len(yaws)
+    betas = torch.zeros(batch, model.num_betas, dtype=dtype)
+    pose = torch.zeros(batch, joints, 3, dtype=dtype)
+    pose[:, 0, 2] = torch.tensor(yaws, dtype=dtype)
+    with torch.no_grad():
+        rest = model(betas=betas[:1]).vertices[0].numpy()
+    centre = scan.samples.mean(axis=0).astype(np.float64)
+    trans = torch.stack(
+        [
+            torch.as_tensor(centre - yaw_rotation(angle) @ rest.mean(axis=0), dtype=dtype)
+            for angle in yaws
+        ]
+    )
+    only_global = np.zeros(joints, dtype=bool)
+    only_global[0] = True
+    betas, pose, trans = _run_stage(
+        model, objective, settings.facing, betas, pose, trans, only_global, precision, progress
+    )
+    with torch.no_grad():
+        vertices = model(betas=betas, pose=pose, trans=trans).vertices
+        scores = objective(vertices, settings.facing, clothed=False).tolist()
+    best = int(np.argmin(scores))
+    seconds["facing"] = time.perf_counter() - started
+    faces = model.faces.numpy().astype(np.int32)
+    far = float(
+        np.mean(MeshBVH(vertices[best].numpy(), faces).closest_points(scan.samples).distances > FAR)
+    )
+    if far > NOT_A_PERSON:
+        raise ValueError(
+            f"the scan does not look like a person: the best body fit leaves {100 * far:.0f} % "
+            f"of it more than {100 * FAR:.0f} cm away"
+        )
+
+    started = time.perf_counter()
+    coarse = np.isin(np.array(model.joint_names), COARSE_JOINTS)
+    coarse[0] = True
+    state = betas[best : best + 1], pose[best : best + 1], trans[best : best + 1]
+    state = _run_stage(model, objective, settings.coarse, *state, coarse, precision, progress)
+    seconds["coarse"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    every = np.ones(joints, dtype=bool)
+    state = _run_stage(model, objective, settings.fine, *state, every, precision, progress)
+    seconds["fine"] = time.perf_counter() - started
+
+    fitted_betas, fitted_pose, fitted_trans = state
+    with torch.no_grad():
+        out = model(betas=fitted_betas, pose=fitted_pose, trans=fitted_trans)
+    return BodyFit(
+        betas=fitted_betas[0].numpy().astype(np.float32),
+        pose=fitted_pose[0].numpy().astype(np.float32),
+        trans=fitted_trans[0].numpy().astype(np.float32),
+        vertices=out.vertices[0].numpy().astype(np.float32),
+        joints=out.joints[0].numpy().astype(np.float32),
+        yaw=yaws[best],
+        yaws=yaws,
+        yaw_scores=[float(score) for score in scores],
+        seconds=seconds,
+    )

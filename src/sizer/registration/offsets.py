@@ -1,0 +1,131 @@
+"""SMPL+D: per-vertex offsets that carry the fitted body onto the scan
+(the paper's eq. 2), regularised by a Laplacian against the smooth fit.
+
+Each round takes every body vertex's closest scan point (dropped when
+farther than `max_distance` or when the normals disagree, reweighted
+robustly) and solves, per coordinate, the sparse system
+
+    (W + λ LᵀL + μ I) d = W (c - v)
+
+by conjugate gradients, with `L` the mesh's uniform Laplacian, `v` the
+smooth body and `c` the correspondences. λ falls from round to round, so
+the offsets first follow the scan coarsely and then in detail. Where the
+scan has holes no vertex has a correspondence and the Laplacian fills the
+offsets in from around the hole: the body's own shape shows through, and
+no offset is stretched across it.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer.geometry import mesh_edges, vertex_normals
+from sizer.registration.fit import ScanSurface
+
+__all__ = ["OFFSETS", "OffsetSettings", "fit_offsets", "uniform_laplacian"]
+
+
+@dataclass(frozen=True)
+class OffsetSettings:
+    """Attributes: Laplacian weights per round (falling); mu: the pull of
+    every offset towards zero; max_distance (m) and min_cosine reject
+    correspondences; sigma (m): the robust reweighting scale."""
+
+    laplacian: tuple[float, ...] = (20.0, 12.0, 8.0, 5.0, 4.0)
+    mu: float = 0.01
+    max_distance: float = 0.05
+    min_cosine: float = 0.3
+    sigma: float = 0.015
+    iterations: int = 150
+
+
+OFFSETS = OffsetSettings()
+
+
+def uniform_laplacian(faces: NDArray[np.integer], num_vertices: int) -> torch.Tensor:
+    """(V, V) sparse COO `L = I - D⁻¹A` of the mesh graph (rows sum to zero)."""
+    edges = mesh_edges(faces, num_vertices)
+    rows = np.concatenate([edges[:, 0], edges[:, 1]])
+    cols = np.concatenate([edges[:, 1], edges[:, 0]])
+    degree = np.bincount(rows, minlength=num_vertices).astype(np.float64)
+    degree[degree == 0] = 1.0
+    values = -1.0 / degree[rows]
+    diagonal = np.arange(num_vertices)
+    indices = np.stack([np.concatenate([rows, diagonal]), np.concatenate([cols, diagonal])])
+    data = np.concatenate([values, np.ones(num_vertices)])
+    laplacian = torch.sparse_coo_tensor(
+        torch.from_numpy(indices), torch.from_numpy(data), (num_vertices, num_vertices)
+    )
+    return laplacian.coalesce()
+
+
+def _smoothness_matrix(laplacian: torch.Tensor) -> torch.Tensor:
+    """`LᵀL` in CSR, the layout torch multiplies fastest (ten times COO
+    here); torch warns that CSR is in beta, which is not the user's concern."""
+    with warnings.catch_warnings():
+        # Sparse products go through CSR inside torch, too.
+        warnings.filterwarnings("ignore", "Sparse CSR tensor support is in beta", UserWarning)
+        product = torch.sparse.mm(laplacian.t().coalesce(), laplacian).coalesce()
+        csr: torch.Tensor = product.to_sparse_csr()
+        return csr
+
+
+def _conjugate_gradient(
+    apply: object, rhs: torch.Tensor, start: torch.Tensor, iterations: int
+) -> torch.Tensor:
+    """Solve `apply(x) = rhs` (symmetric positive definite, columns
+    independent) from `start`."""
+    assert callable(apply)
+    x = start.clone()
+    residual = rhs - apply(x)
+    direction = residual.clone()
+    norm = (residual * residual).sum(dim=0)
+    for _ in range(iterations):
+        product = apply(direction)
+        alpha = norm / (direction * product).sum(dim=0).clamp_min(1e-30)
+        x = x + alpha * direction
+        residual = residual - alpha * product
+        new_norm = (residual * residual).sum(dim=0)
+        if float(new_norm.max()) < 1e-16:
+            break
+        direction = residual + (new_norm / norm.clamp_min(1e-30)) * direction
+        norm = new_norm
+    return x
+
+
+def fit_offsets(
+    body_vertices: NDArray[np.float32],
+    faces: NDArray[np.integer],
+    surface: ScanSurface,
+    settings: OffsetSettings = OFFSETS,
+) -> NDArray[np.float32]:
+    """Offsets (V, 3) in the body's posed frame that move `body_vertices`
+    onto the scan."""
+    smooth = torch.from_numpy(body_vertices.astype(np.float64))
+    smoothness_matrix = _smoothness_matrix(uniform_laplacian(faces, len(body_vertices)))
+    offsets = torch.zeros_like(smooth)
+    for weight in settings.laplacian:
+        current = (smooth + offsets).numpy().astype(np.float32)
+        points, distances, scan_normals = surface.closest(current)
+        normals = vertex_normals(current, faces)
+        cosines = np.abs(np.einsum("vc,vc->v", normals, scan_normals))
+        valid = (distances < settings.max_distance) & (cosines > settings.min_cosine)
+        robust = settings.sigma**2 / (settings.sigma**2 + distances.astype(np.float64) ** 2)
+        weights = torch.from_numpy(np.where(valid, robust, 0.0))[:, None]
+
+        def apply(
+            x: torch.Tensor, weights: torch.Tensor = weights, weight: float = weight
+        ) -> torch.Tensor:
+            smoothness = smoothness_matrix @ x
+            result: torch.Tensor = weights * x + weight * smoothness + settings.mu * x
+            return result
+
+        target = torch.from_numpy(points.astype(np.float64)) - smooth
+        offsets = _conjugate_gradient(apply, weights * target, offsets, settings.iterations)
+    result: NDArray[np.float32] = offsets.numpy().astype(np.float32)
+    return result

@@ -1,0 +1,259 @@
+"""`register`: a raw scan to the body model's topology (SMPL+D)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from sizer.body import BodyModel
+from sizer.geometry import MeshBVH
+from sizer.registration.fit import (
+    FIT,
+    FitSettings,
+    ScanSurface,
+    fit_body,
+    fit_steps,
+    yaw_rotation,
+)
+from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
+from sizer.registration.scan import PreparedScan, prepare_scan
+
+__all__ = ["UNEXPLAINED", "Registration", "register"]
+
+logger = logging.getLogger(__name__)
+
+UNEXPLAINED = 0.02  # m: scan points farther than this from the registration are unexplained
+# A fit leaving more than this share of the scan unexplained did not converge.
+CONVERGED_UNEXPLAINED = 0.1
+
+
+@dataclass(frozen=True)
+class Registration:
+    """A scan registered to the body model, in the **body frame** (metres,
+    Z up, facing -Y: the scan turned about its up axis so the hips and
+    shoulders face the model's way, and moved so the model's translation
+    is zero, as in the model's own samples and the SIZER data).
+
+    Attributes:
+        vertices: (V, 3) the registration M(β, θ, D), the body's topology.
+        body_vertices: (V, 3) the smooth body M(β, θ) under it; joints:
+            (J, 3) its joints.
+        betas: (S,); pose: (J, 3) axis-angle, joint 0 the global rotation
+            (what is left of a lean); offsets: (V, 3) D in the model's rest
+            frame, so that
+            `model(betas, pose, offsets=offsets)` gives `vertices`.
+        scan_to_body: (4, 4) the similarity (scale from the units, rotation,
+            translation) taking input scan coordinates to the body frame.
+        units, up: how the scan was read.
+        residuals: (S,) distance of each scan sample to the registration (m).
+        unexplained: share of the scan samples farther than `UNEXPLAINED`.
+        body_residuals: (S,) the same for the smooth body.
+        converged: whether the fit explains the scan (see `message`).
+        headings: fit error of each heading tried by the facing search
+            (degrees about the up axis of the scan read Z up -> error); the
+            lowest was kept.
+        removed: scan points dropped as floor or debris.
+        seconds: wall time per phase.
+    """
+
+    vertices: NDArray[np.float32]
+    body_vertices: NDArray[np.float32]
+    joints: NDArray[np.float32]
+    betas: NDArray[np.float32]
+    pose: NDArray[np.float32]
+    offsets: NDArray[np.float32]
+    scan_to_body: NDArray[np.float64]
+    units: str
+    up: str
+    residuals: NDArray[np.float32]
+    unexplained: float
+    body_residuals: NDArray[np.float32]
+    converged: bool
+    message: str
+    headings: dict[float, float]
+    removed: dict[str, int] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def to_scan(self, points: NDArray[np.floating[Any]]) -> NDArray[np.float64]:
+        """Body-frame points (P, 3) back in the scan's own coordinates."""
+        inverse = np.linalg.inv(self.scan_to_body)
+        moved: NDArray[np.float64] = np.asarray(points, np.float64) @ inverse[:3, :3].T
+        return moved + inverse[:3, 3]
+
+
+def _heading(joints: NDArray[np.float64], names: tuple[str, ...]) -> float:
+    """Yaw (rad about +z) of a standing body from its hips and shoulders
+    (the model faces -Y, its right side towards -X, at yaw 0)."""
+    at = {name: joints[names.index(name)] for name in names}
+    right = at["right_hip"] - at["left_hip"] + at["right_shoulder"] - at["left_shoulder"]
+    return math.atan2(-right[1], -right[0])
+
+
+def _matrix_to_axis_angle(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
+    angle = math.acos(float(np.clip((np.trace(matrix) - 1.0) / 2.0, -1.0, 1.0)))
+    if angle < 1e-9:
+        return np.zeros(3)
+    if math.pi - angle < 1e-6:
+        # Half a turn: the axis is the dominant column of (R + I) / 2.
+        symmetric = (matrix + np.eye(3)) / 2.0
+        axis = symmetric[:, int(np.argmax(np.diag(symmetric)))]
+        return angle * axis / np.linalg.norm(axis)
+    axis = np.array(
+        [matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0], matrix[1, 0] - matrix[0, 1]]
+    )
+    result: NDArray[np.float64] = angle * axis / (2.0 * math.sin(angle))
+    return result
+
+
+def _axis_angle_to_matrix(vector: NDArray[np.float64]) -> NDArray[np.float64]:
+    angle = float(np.linalg.norm(vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    axis = vector / angle
+    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    matrix: NDArray[np.float64] = (
+        np.eye(3) + math.sin(angle) * skew + (1 - math.cos(angle)) * skew @ skew
+    )
+    return matrix
+
+
+def _distances_to(
+    vertices: NDArray[np.float32], faces: NDArray[np.int32], points: NDArray[np.float32]
+) -> NDArray[np.float32]:
+    return MeshBVH(vertices, faces).closest_points(points).distances
+
+
+def register(
+    vertices: Any,
+    faces: Any | None = None,
+    body: BodyModel | None = None,
+    units: str = "auto",
+    up: str = "auto",
+    fit: FitSettings = FIT,
+    offsets: OffsetSettings = OFFSETS,
+    seed: int = 0,
+    progress: bool = False,
+) -> Registration:
+    """Register a raw scan to the body model: pose and shape (SMPL), then
+    per-vertex offsets (SMPL+D).
+
+    Args:
+        vertices: (N, 3) the scan's points, any unit and orientation.
+        faces: (F, 3) its triangles, or None for a point cloud.
+        body: the body model (default: `sizer.body.load("default")`).
+        units: "auto", "m", "cm" or "mm"; up: "auto" or "+x" ... "-z".
+        fit, offsets: the settings of the two fits.
+        seed: fixes the surface sampling and the fit's subsampling.
+        progress: show a progress bar (stderr) over the fit's steps.
+
+    Raises:
+        ValueError: a scan that cannot be read as a person (too few
+            points, non-finite, an implausible size, or a fit that leaves
+            most of it unexplained).
+    """
+    from sizer import body as body_models
+
+    model = body if body is not None else body_models.load("default")
+    seconds: dict[str, float] = {}
+    started = time.perf_counter()
+    scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)
+    seconds["prepare"] = time.perf_counter() - started
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=fit_steps(fit), desc="registering", unit="step", leave=False)
+    try:
+        body_fit = fit_body(model, scan, fit, seed=seed, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    seconds.update(body_fit.seconds)
+    model_faces = model.faces.numpy().astype(np.int32)
+
+    started = time.perf_counter()
+    surface = ScanSurface(scan)
+    posed_offsets = fit_offsets(body_fit.vertices, model_faces, surface, offsets)
+    dtype = model.template.dtype
+    betas = torch.as_tensor(body_fit.betas, dtype=dtype)[None]
+    pose = torch.as_tensor(body_fit.pose, dtype=dtype)[None]
+    trans = torch.as_tensor(body_fit.trans, dtype=dtype)[None]
+    with torch.no_grad():
+        skinned = model.skin(betas, pose, trans)
+    # D lives in the rest frame: undo each vertex's blended skinning rotation.
+    blended = torch.einsum("vj,jab->vab", model.weights, skinned.transforms[0, :, :3, :3])
+    rest_offsets = torch.linalg.solve(
+        blended.double(), torch.from_numpy(posed_offsets.astype(np.float64))[..., None]
+    )[..., 0]
+    seconds["offsets"] = time.perf_counter() - started
+
+    # Into the body frame: turned about the (exact) up axis of the scan so
+    # the hips and shoulders face -Y, and moved so the model's translation
+    # is zero. Undoing the whole global rotation instead would tilt the
+    # scan by whatever part of a lean the fit gave the root rather than
+    # the spine (1-2°, 18 mm at the head against 11 mm this way).
+    global_rotation = _axis_angle_to_matrix(body_fit.pose[0].astype(np.float64))
+    turn = yaw_rotation(-_heading(body_fit.joints.astype(np.float64), model.joint_names))
+    # The global rotation turns the body about its root joint (in the rest
+    # pose, shaped), so turning the posed body turns root + translation.
+    with torch.no_grad():
+        root_joint = model(betas=betas).joints[0, 0].double().numpy()
+    moved_root = turn @ (root_joint + body_fit.trans.astype(np.float64))
+    translation = -(moved_root - root_joint)
+    body_pose = body_fit.pose.astype(np.float64).copy()
+    body_pose[0] = _matrix_to_axis_angle(turn @ global_rotation)
+    frame = np.eye(4)
+    frame[:3, :3] = turn
+    frame[:3, 3] = translation
+    scan_to_body = frame @ scan.to_frame
+
+    pose_body = torch.as_tensor(body_pose, dtype=dtype)[None]
+    with torch.no_grad():
+        smooth_out = model(betas=betas, pose=pose_body)
+        smooth = smooth_out.vertices[0].numpy()
+        registered = (
+            model(betas=betas, pose=pose_body, offsets=rest_offsets.to(dtype)[None])
+            .vertices[0]
+            .numpy()
+        )
+    samples = (scan.samples.astype(np.float64) @ frame[:3, :3].T + frame[:3, 3]).astype(np.float32)
+    residuals = _distances_to(registered, model_faces, samples)
+    unexplained = float(np.mean(residuals > UNEXPLAINED))
+    converged = unexplained <= CONVERGED_UNEXPLAINED
+    message = (
+        f"{100 * unexplained:.1f} % of the scan farther than {1000 * UNEXPLAINED:.0f} mm "
+        f"from the registration; mean {1000 * float(residuals.mean()):.1f} mm"
+    )
+    if not converged:
+        logger.warning("registration did not converge: %s", message)
+    seconds["total"] = sum(seconds.values())
+    return Registration(
+        vertices=registered.astype(np.float32),
+        body_vertices=smooth.astype(np.float32),
+        joints=smooth_out.joints[0].numpy().astype(np.float32),
+        betas=body_fit.betas,
+        pose=body_pose.astype(np.float32),
+        offsets=rest_offsets.numpy().astype(np.float32),
+        scan_to_body=scan_to_body,
+        units=scan.units,
+        up=scan.up,
+        residuals=residuals,
+        unexplained=unexplained,
+        body_residuals=_distances_to(smooth.astype(np.float32), model_faces, samples),
+        converged=converged,
+        message=message,
+        headings={
+            round(math.degrees(yaw), 1): score
+            for yaw, score in zip(body_fit.yaws, body_fit.yaw_scores, strict=True)
+        },
+        removed=scan.removed,
+        seconds=seconds,
+    )

@@ -1,0 +1,275 @@
+"""A raw scan made ready to fit: units, up axis, floor and debris removed,
+and an even sample of its surface with normals.
+
+Scanners and photogrammetry hand out millimetres, centimetres or metres,
+Y or Z up, with the floor under the feet, specks of debris around the
+person, holes and, for depth cameras, no faces at all. Everything after
+this module sees metres, Z up, the person only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sizer.geometry import (
+    cloud_components,
+    cloud_normals,
+    face_normals,
+    mesh_components,
+    sample_surface,
+)
+
+__all__ = ["AXES", "UNITS", "PreparedScan", "detect_units", "detect_up", "prepare_scan"]
+
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
+MIN_POINTS = 500
+# A standing adult or child is 0.5..2.5 m tall; the unit that puts the
+# scan's height in that range is the scan's unit.
+HEIGHT_RANGE = (0.5, 2.5)
+FLOOR_SLAB = 0.015  # m: points this close above the lowest one may be floor
+FOOT_SPAN = 0.7  # m: a slab wider than this is floor, not feet
+FLOOR_CLEARANCE = 0.01  # m: removed above a found floor (the soles go too)
+DEBRIS_SHARE = 0.01  # components smaller than this share of the largest are debris
+CLOUD_CELL = 0.03  # m: the grid that joins a point cloud into components
+SAMPLES = 20_000
+
+
+@dataclass(frozen=True)
+class PreparedScan:
+    """A scan in metres, Z up, the person only.
+
+    Attributes:
+        vertices: (N, 3) float32 the kept scan points, in the prepared frame.
+        faces: (F, 3) int32 the kept faces (renumbered), or None for a cloud.
+        samples: (S, 3) float32 points spread evenly over the surface.
+        normals: (S, 3) float32 unit normals at the samples; their sign is
+            not trusted (scans are not always consistently oriented).
+        kept: (V,) bool which input vertices were kept.
+        to_frame: (4, 4) the similarity (scale, rotation) taking input
+            coordinates to the prepared frame.
+        units, up: what the input was read as.
+        removed: what was dropped: "floor", "debris" (points).
+    """
+
+    vertices: NDArray[np.float32]
+    faces: NDArray[np.int32] | None
+    samples: NDArray[np.float32]
+    normals: NDArray[np.float32]
+    kept: NDArray[np.bool_]
+    to_frame: NDArray[np.float64]
+    units: str
+    up: str
+    removed: dict[str, int] = field(default_factory=dict)
+
+
+def _up_rotation(up: str) -> NDArray[np.float64]:
+    """The rotation (3, 3) that takes direction `up` to +z (a proper
+    rotation: the scan is turned, never mirrored)."""
+    sign = 1.0 if up[0] == "+" else -1.0
+    axis = "xyz".index(up[1])
+    source = np.zeros(3)
+    source[axis] = sign
+    target = np.array([0.0, 0.0, 1.0])
+    if np.allclose(source, target):
+        return np.eye(3)
+    if np.allclose(source, -target):
+        return np.diag([1.0, -1.0, -1.0])  # half a turn about x
+    cross = np.cross(source, target)
+    skew = np.array(
+        [[0.0, -cross[2], cross[1]], [cross[2], 0.0, -cross[0]], [-cross[1], cross[0], 0.0]]
+    )
+    # Rodrigues for a quarter turn (source ⟂ target): R = I + K + K².
+    rotation: NDArray[np.float64] = np.eye(3) + skew + skew @ skew
+    return rotation
+
+
+def _has_floor(cloud: NDArray[np.float64], axis: int, sign: float) -> bool:
+    """Whether the end of the cloud opposite `sign` along `axis` is a floor:
+    a thin slab spreading wider than any pair of feet in both directions
+    across it (the edge of a floor seen side-on spreads in one only). The
+    units are not known yet, so sizes are shares of the cloud's extent."""
+    extent = float(np.max(np.ptp(cloud, axis=0)))
+    heights = sign * cloud[:, axis]
+    slab = heights < np.percentile(heights, 0.1) + 0.01 * extent
+    if slab.sum() < 10:
+        return False
+    across = np.delete(cloud[slab], axis, axis=1)
+    low, high = np.percentile(across, [2, 98], axis=0)
+    return bool(np.all(high - low > 0.35 * extent))
+
+
+def detect_up(points: NDArray[np.floating[Any]]) -> str:
+    """The up axis of a standing person. Away from the floor where the
+    scan has one (a floor is wider than the person is tall, so it would
+    mislead the rest); else the coordinate axis of largest extent (a person
+    is taller than wide, arms down or in an A-pose), its sign towards where
+    more of the body lies above mid-height (the torso, arms and head hold
+    more surface than the legs)."""
+    cloud = np.asarray(points, dtype=np.float64)
+    floors = [
+        sign + "xyz"[axis]
+        for axis in range(3)
+        for sign in "+-"
+        if _has_floor(cloud, axis, 1.0 if sign == "+" else -1.0)
+    ]
+    if len(floors) == 1:
+        return floors[0]
+    low, high = np.percentile(cloud, [0.5, 99.5], axis=0)
+    axis = int(np.argmax(high - low))
+    middle = 0.5 * (low[axis] + high[axis])
+    above = float(np.mean(cloud[:, axis] > middle))
+    return ("+" if above >= 0.5 else "-") + "xyz"[axis]
+
+
+def detect_units(points: NDArray[np.floating[Any]], up: str) -> str:
+    """The unit that makes the person's height (extent along `up`) a
+    plausible human height."""
+    cloud = np.asarray(points, dtype=np.float64)
+    axis = "xyz".index(up[1])
+    low, high = np.percentile(cloud[:, axis], [0.5, 99.5])
+    height = float(high - low)
+    for unit, metres in UNITS.items():
+        if HEIGHT_RANGE[0] <= height * metres <= HEIGHT_RANGE[1]:
+            return unit
+    raise ValueError(
+        f"the scan is {height:.4g} units tall: not a person in metres, centimetres or "
+        "millimetres (give --units)"
+    )
+
+
+def _floor(heights: NDArray[np.float64], horizontal: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Points of a floor under the feet: a slab at the bottom wider than
+    any pair of feet, and everything below it."""
+    bottom = float(np.percentile(heights, 0.1))
+    slab = heights < bottom + FLOOR_SLAB
+    if slab.sum() < 10:
+        return np.zeros(len(heights), dtype=bool)
+    low, high = np.percentile(horizontal[slab], [2, 98], axis=0)
+    if float(np.max(high - low)) <= FOOT_SPAN:
+        return np.zeros(len(heights), dtype=bool)
+    level = float(np.median(heights[slab]))
+    floor: NDArray[np.bool_] = heights < level + FLOOR_CLEARANCE
+    return floor
+
+
+def _signed_volume(vertices: NDArray[np.float32], faces: NDArray[np.int32]) -> float:
+    """Volume enclosed by a mesh, positive when its faces turn outwards
+    (meaningful for a scan with holes too: they change it little)."""
+    corners = vertices[faces].astype(np.float64)  # (F, 3, 3)
+    centred = corners - corners.reshape(-1, 3).mean(axis=0)
+    return float(
+        np.einsum("fi,fi->f", centred[:, 0], np.cross(centred[:, 1], centred[:, 2])).sum() / 6.0
+    )
+
+
+def _debris(labels: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Points of components far smaller than the largest."""
+    sizes = np.bincount(labels)
+    small = sizes < DEBRIS_SHARE * sizes.max()
+    debris: NDArray[np.bool_] = small[labels]
+    return debris
+
+
+def prepare_scan(
+    vertices: Any,
+    faces: Any | None = None,
+    units: str = "auto",
+    up: str = "auto",
+    samples: int = SAMPLES,
+    seed: int = 0,
+) -> PreparedScan:
+    """Read a raw scan (mesh or point cloud) into metres, Z up, the person
+    only, and sample it.
+
+    Args:
+        vertices: (V, 3) scan points in any unit and orientation.
+        faces: (F, 3) triangles, or None for a point cloud.
+        units: "auto" (from the height), "m", "cm" or "mm".
+        up: "auto" (the longest axis, sign from the body's shape) or one of
+            `AXES`.
+        samples: points to spread over the surface for fitting.
+        seed: fixes the sampling.
+    """
+    points = np.asarray(vertices, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"scan vertices: expected shape (V, 3), got {points.shape}")
+    if not np.isfinite(points).all():
+        bad = int(np.argwhere(~np.isfinite(points))[0, 0])
+        raise ValueError(f"scan vertices: row {bad} is not finite ({points[bad].tolist()})")
+    if len(points) < MIN_POINTS:
+        raise ValueError(
+            f"scan has {len(points)} points; a person needs at least {MIN_POINTS} to register"
+        )
+    if units != "auto" and units not in UNITS:
+        raise ValueError(f"units: expected 'auto' or one of {list(UNITS)}, got {units!r}")
+    if up != "auto" and up not in AXES:
+        raise ValueError(f"up: expected 'auto' or one of {list(AXES)}, got {up!r}")
+    triangles = None
+    if faces is not None:
+        triangles = np.asarray(faces)
+        if triangles.ndim != 2 or triangles.shape[1] != 3:
+            raise ValueError(f"scan faces: expected shape (F, 3), got {triangles.shape}")
+        if len(triangles) == 0:
+            triangles = None
+    up = detect_up(points) if up == "auto" else up
+    units = detect_units(points, up) if units == "auto" else units
+    to_frame = np.eye(4)
+    to_frame[:3, :3] = UNITS[units] * _up_rotation(up)
+    framed = points @ to_frame[:3, :3].T
+    kept = ~_floor(framed[:, 2], framed[:, :2])
+    removed = {"floor": int((~kept).sum())}
+    if triangles is not None:
+        labels = mesh_components(triangles, len(points))
+        # Floor points are removed before components count, so a floor
+        # joined to the soles does not make the person one with the floor.
+        labels = np.where(kept, labels, labels.max() + 1 + np.arange(len(points)))
+        _, labels = np.unique(labels, return_inverse=True)
+    else:
+        labels = np.full(len(points), -1, dtype=np.int64)
+        labels[kept] = cloud_components(framed[kept].astype(np.float32), CLOUD_CELL)
+        labels[~kept] = labels.max() + 1 + np.arange(int((~kept).sum()))
+    debris = _debris(labels.ravel()) & kept
+    removed["debris"] = int(debris.sum())
+    kept &= ~debris
+    if kept.sum() < MIN_POINTS:
+        raise ValueError(
+            f"only {int(kept.sum())} scan points are left after removing floor and debris"
+        )
+    renumber = np.full(len(points), -1, dtype=np.int64)
+    renumber[kept] = np.arange(int(kept.sum()))
+    kept_vertices = framed[kept].astype(np.float32)
+    kept_faces = None
+    if triangles is not None:
+        whole = kept[triangles].all(axis=1)
+        kept_faces = renumber[triangles[whole]].astype(np.int32)
+        if len(kept_faces) == 0:
+            kept_faces = None
+        elif _signed_volume(kept_vertices, kept_faces) < 0:
+            # Inward-facing triangles: turn them so signed distances read
+            # negative inside the person.
+            kept_faces = np.ascontiguousarray(kept_faces[:, ::-1])
+    rng = np.random.default_rng(seed)
+    if kept_faces is not None:
+        sample_points, face_ids = sample_surface(kept_vertices, kept_faces, samples, seed=seed)
+        sample_normals = face_normals(kept_vertices, kept_faces)[face_ids]
+    else:
+        count = min(samples, len(kept_vertices))
+        chosen = np.sort(rng.choice(len(kept_vertices), size=count, replace=False))
+        sample_points = kept_vertices[chosen]
+        sample_normals = cloud_normals(kept_vertices)[chosen]
+    return PreparedScan(
+        vertices=kept_vertices,
+        faces=kept_faces,
+        samples=np.ascontiguousarray(sample_points, dtype=np.float32),
+        normals=np.ascontiguousarray(sample_normals, dtype=np.float32),
+        kept=kept,
+        to_frame=to_frame,
+        units=units,
+        up=up,
+        removed=removed,
+    )
