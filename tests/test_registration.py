@@ -260,6 +260,14 @@ def test_register_and_measure_commands(
         ("waist_cm", 7.0),
     ):
         assert abs(values[key] - truth[key]) < tolerance, (key, values[key], truth[key])
+    # `parse` takes the raw scan too: registered first, then parsed.
+    parsed = tmp_path / "parsed"
+    result = _sizer("parse", str(scan_path), "-o", str(parsed), "--classes", "t-shirt", "pants")
+    assert result.returncode == 0, result.stderr
+    assert "a raw scan, registered" in result.stderr
+    assert (parsed / "registration" / "registration.json").is_file()
+    for name in ("body.obj", "t-shirt.obj", "pants.obj", "parse.json"):
+        assert (parsed / name).is_file(), name
     # Bad input: one line, exit 2.
     empty = tmp_path / "empty.obj"
     empty.write_text("# nothing\n")
