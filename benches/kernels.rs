@@ -42,7 +42,7 @@ fn near_surface(vertices: &[[f32; 3]], count: usize, seed: u64) -> Vec<[f32; 3]>
 }
 
 fn closest(c: &mut Criterion) {
-    let (vertices, faces) = body_like(84, 82, 0);
+    let (vertices, faces) = body_like(84, 82, 0).unwrap();
     let queries = near_surface(&vertices, 7000, 1);
     c.bench_function("bvh_build_13776", |b| {
         b.iter(|| MeshBvh::new(black_box(&vertices), &faces).unwrap())
@@ -75,7 +75,7 @@ fn closest(c: &mut Criterion) {
 }
 
 fn measures(c: &mut Criterion) {
-    let (vertices, faces) = body_like(84, 82, 0);
+    let (vertices, faces) = body_like(84, 82, 0).unwrap();
     c.bench_function("surface_area_13776", |b| {
         b.iter(|| surface_area(black_box(&vertices), &faces))
     });
@@ -143,7 +143,7 @@ fn gather(c: &mut Criterion) {
 }
 
 fn graph(c: &mut Criterion) {
-    let (vertices, faces) = body_like(84, 82, 0);
+    let (vertices, faces) = body_like(84, 82, 0).unwrap();
     c.bench_function("mesh_edges_13776", |b| {
         b.iter(|| mesh_edges(black_box(&faces)))
     });
@@ -162,7 +162,7 @@ fn graph(c: &mut Criterion) {
 
 fn io(c: &mut Criterion) {
     // 548 x 548 rings x segments: 300,306 vertices, 600,608 faces.
-    let (vertices, faces) = body_like(548, 548, 0);
+    let (vertices, faces) = body_like(548, 548, 0).unwrap();
     let mesh = MeshData {
         vertices,
         faces,
@@ -210,7 +210,7 @@ fn points(c: &mut Criterion) {
     group.bench_function("cloud_components_300k", |b| {
         b.iter(|| cloud_components(black_box(&cloud), 0.01).unwrap())
     });
-    let (vertices, faces) = body_like(84, 82, 0);
+    let (vertices, faces) = body_like(84, 82, 0).unwrap();
     group.bench_function("mesh_components_13776", |b| {
         b.iter(|| mesh_components(black_box(&faces), vertices.len()))
     });

@@ -248,8 +248,9 @@ pub fn geodesic_knn(graph: &Adjacency, anchors: &[i64], k: usize) -> Result<(Vec
         .iter()
         .map(|&a| check_vertex("anchors", a, vertex_count))
         .collect::<Result<_>>()?;
-    let mut indices = vec![0i64; anchors.len() * k];
-    let mut distances = vec![0f64; anchors.len() * k];
+    let count = crate::error::product(anchors.len(), k, "geodesic_knn")?;
+    let mut indices = crate::error::filled(count, 0i64, "geodesic_knn indices")?;
+    let mut distances = crate::error::filled(count, 0f64, "geodesic_knn distances")?;
     indices
         .par_chunks_mut(k)
         .zip(distances.par_chunks_mut(k))

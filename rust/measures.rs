@@ -48,8 +48,11 @@ pub fn surface_area_batched(
     batch: usize,
 ) -> Result<Vec<f64>> {
     let vertex_count = per_mesh(vertices.len(), batch)?;
+    if vertex_count == 0 {
+        return Ok(vec![0.0; batch]); // meshes without vertices have no faces
+    }
     Ok(vertices
-        .par_chunks(vertex_count.max(1))
+        .par_chunks(vertex_count)
         .map(|mesh| 0.5 * area_sum(mesh, faces))
         .collect())
 }
@@ -159,6 +162,9 @@ pub fn vertex_error_batched(a: &[[f32; 3]], b: &[[f32; 3]], batch: usize) -> Res
 }
 
 fn per_mesh(rows: usize, batch: usize) -> Result<usize> {
+    if batch == 0 && rows == 0 {
+        return Ok(0);
+    }
     if batch == 0 || !rows.is_multiple_of(batch) {
         return Err(Error::invalid(format!(
             "{rows} vertex rows do not split into a batch of {batch}"
@@ -174,14 +180,14 @@ mod tests {
 
     #[test]
     fn fine_sphere_area_approaches_four_pi() {
-        let (vertices, faces) = uv_sphere(200, 400, 1.0);
+        let (vertices, faces) = uv_sphere(200, 400, 1.0).unwrap();
         let area = surface_area(&vertices, &faces);
         assert!((area - 4.0 * std::f64::consts::PI).abs() < 1e-3 * 4.0 * std::f64::consts::PI);
     }
 
     #[test]
     fn sphere_normals_point_outward() {
-        let (vertices, faces) = uv_sphere(10, 12, 2.0);
+        let (vertices, faces) = uv_sphere(10, 12, 2.0).unwrap();
         let mut normals = vec![[0.0; 3]; vertices.len()];
         vertex_normals(&vertices, &faces, &mut normals);
         for (v, n) in vertices.iter().zip(&normals) {

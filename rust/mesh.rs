@@ -3,9 +3,30 @@
 
 use crate::error::{Error, Result};
 
-/// View a flat `(V * 3)` buffer as points, rejecting a ragged length and any
-/// non-finite coordinate (reported with its row so a user can find it).
+/// The largest coordinate magnitude the kernels accept: differences of two
+/// coordinates then stay below 2e18, and their squares (the distances the
+/// kernels compare) below float32's 3.4e38.
+pub const COORDINATE_LIMIT: f32 = 1e18;
+
+/// View a flat `(V * 3)` buffer as points for a kernel that measures
+/// distances: finite and within `COORDINATE_LIMIT` (reported with the row so
+/// a user can find it).
 pub fn points<'a>(flat: &'a [f32], what: &str) -> Result<&'a [[f32; 3]]> {
+    let rows = finite_points(flat, what)?;
+    if let Some(position) = flat.iter().position(|x| x.abs() > COORDINATE_LIMIT) {
+        return Err(Error::invalid(format!(
+            "{what}: row {} has a coordinate of {:e}, beyond the +-1e18 the kernels \
+             measure (squared distances would overflow float32)",
+            position / 3,
+            flat[position]
+        )));
+    }
+    Ok(rows)
+}
+
+/// View a flat `(V * 3)` buffer as points, rejecting a ragged length and any
+/// non-finite coordinate (what a file may store).
+pub fn finite_points<'a>(flat: &'a [f32], what: &str) -> Result<&'a [[f32; 3]]> {
     if !flat.len().is_multiple_of(3) {
         return Err(Error::invalid(format!(
             "{what}: expected a multiple of 3 coordinates, got {}",
@@ -80,6 +101,7 @@ mod tests {
             .to_string();
         assert!(message.contains("row 1"), "{message}");
         assert_eq!(points(&[0.0, 1.0, 2.0], "v").unwrap(), &[[0.0, 1.0, 2.0]]);
+        assert!(points(&[0.0, 2e18, 0.0], "v").is_err());
     }
 
     #[test]

@@ -6,7 +6,7 @@
 
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, filled, product};
 
 /// Points per leaf: small enough to prune well, large enough that the
 /// tree stays shallow.
@@ -132,25 +132,24 @@ impl PointTree {
             return Err(Error::invalid("k: expected at least 1"));
         }
         let k = k.min(self.points.len());
-        let rows: Vec<Vec<(f32, u32)>> = queries
-            .par_iter()
-            .map(|query| {
+        let count = product(queries.len(), k, "nearest")?;
+        let mut indices = filled(count, 0u32, "nearest indices")?;
+        let mut distances = filled(count, 0f32, "nearest distances")?;
+        indices
+            .par_chunks_mut(k)
+            .zip(distances.par_chunks_mut(k))
+            .zip(queries.par_iter())
+            .for_each(|((row_indices, row_distances), query)| {
                 let mut best = Best {
                     k,
                     entries: Vec::with_capacity(k + 1),
                 };
                 self.search(0, query, &mut best);
-                best.entries
-            })
-            .collect();
-        let mut indices = Vec::with_capacity(queries.len() * k);
-        let mut distances = Vec::with_capacity(queries.len() * k);
-        for row in rows {
-            for (distance, slot) in row {
-                indices.push(self.order[slot as usize]);
-                distances.push(distance.sqrt());
-            }
-        }
+                for (j, &(distance, slot)) in best.entries.iter().enumerate() {
+                    row_indices[j] = self.order[slot as usize];
+                    row_distances[j] = distance.sqrt();
+                }
+            });
         Ok(Neighbours { indices, distances })
     }
 }

@@ -1,15 +1,30 @@
 //! Procedural meshes for tests, benchmarks and the kernel showcase.
 
+use crate::error::{Error, Result, product, with_capacity};
+
+/// Vertices and triangles.
+pub type Mesh = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
 /// A closed, outward-oriented UV sphere: `rings` latitude rings between the
 /// poles, `segments` vertices per ring. `rings * segments + 2` vertices and
 /// `2 * rings * segments` triangles; rings = 84, segments = 82 gives SMPL's
-/// 6,890 vertices and 13,776 faces.
-pub fn uv_sphere(rings: usize, segments: usize, radius: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-    assert!(
-        rings >= 1 && segments >= 3,
-        "uv_sphere needs rings >= 1 and segments >= 3"
-    );
-    let mut vertices = Vec::with_capacity(rings * segments + 2);
+/// 6,890 vertices and 13,776 faces. Counts past what int32 face indices
+/// address are `Invalid`, more than memory holds `TooLarge`.
+pub fn uv_sphere(rings: usize, segments: usize, radius: f32) -> Result<Mesh> {
+    if rings < 1 || segments < 3 {
+        return Err(Error::invalid(format!(
+            "uv_sphere needs rings >= 1 and segments >= 3, got {rings}, {segments}"
+        )));
+    }
+    let ring_vertices = product(rings, segments, "uv_sphere")?;
+    if ring_vertices > i32::MAX as usize - 2 {
+        return Err(Error::invalid(format!(
+            "uv_sphere: {rings} x {segments} rings of vertices is more than int32 face indices \
+             address ({} vertices at most)",
+            i32::MAX
+        )));
+    }
+    let mut vertices = with_capacity(ring_vertices + 2, "uv_sphere vertices")?;
     vertices.push([0.0, 0.0, radius]);
     for i in 0..rings {
         let polar = std::f64::consts::PI * (i + 1) as f64 / (rings + 1) as f64;
@@ -25,7 +40,7 @@ pub fn uv_sphere(rings: usize, segments: usize, radius: f32) -> (Vec<[f32; 3]>, 
     let south = vertices.len() as u32;
     vertices.push([0.0, 0.0, -radius]);
     let ring_vertex = |i: usize, j: usize| (1 + i * segments + j % segments) as u32;
-    let mut faces = Vec::with_capacity(2 * rings * segments);
+    let mut faces = with_capacity(2 * ring_vertices, "uv_sphere faces")?;
     for j in 0..segments {
         faces.push([0, ring_vertex(0, j), ring_vertex(0, j + 1)]);
     }
@@ -44,7 +59,7 @@ pub fn uv_sphere(rings: usize, segments: usize, radius: f32) -> (Vec<[f32; 3]>, 
             ring_vertex(rings - 1, j),
         ]);
     }
-    (vertices, faces)
+    Ok((vertices, faces))
 }
 
 /// SplitMix64: a tiny, well-mixed generator so shapes are reproducible
@@ -65,8 +80,8 @@ impl SplitMix {
 /// A closed, body-sized surface for benchmarks: a UV sphere stretched to
 /// 1.7 m tall and 0.36 x 0.24 m across, with twelve smooth random bumps (from
 /// `seed`) so the BVH is not trivially regular. Same counts as `uv_sphere`.
-pub fn body_like(rings: usize, segments: usize, seed: u64) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-    let (mut vertices, faces) = uv_sphere(rings, segments, 1.0);
+pub fn body_like(rings: usize, segments: usize, seed: u64) -> Result<Mesh> {
+    let (mut vertices, faces) = uv_sphere(rings, segments, 1.0)?;
     let mut random = SplitMix(seed);
     let bumps: Vec<([f64; 3], f64)> = (0..12)
         .map(|_| {
@@ -92,7 +107,7 @@ pub fn body_like(rings: usize, segments: usize, seed: u64) -> (Vec<[f32; 3]>, Ve
         let scale = [0.18, 0.12, 0.85];
         *v = [0, 1, 2].map(|c| (p[c] * (1.0 + bump) * scale[c]) as f32);
     }
-    (vertices, faces)
+    Ok((vertices, faces))
 }
 
 #[cfg(test)]
@@ -101,7 +116,24 @@ mod tests {
 
     #[test]
     fn smpl_sized_sphere_has_smpl_counts() {
-        let (vertices, faces) = uv_sphere(84, 82, 1.0);
+        let (vertices, faces) = uv_sphere(84, 82, 1.0).unwrap();
         assert_eq!((vertices.len(), faces.len()), (6890, 13776));
+    }
+
+    #[test]
+    fn sizes_past_int32_or_memory_are_errors() {
+        assert!(matches!(
+            uv_sphere(100_000, 100_000, 1.0),
+            Err(Error::Invalid(_))
+        ));
+        assert!(matches!(
+            uv_sphere(1 << 40, 1 << 40, 1.0),
+            Err(Error::TooLarge(_))
+        ));
+        assert!(matches!(
+            body_like(1 << 40, 1 << 40, 0),
+            Err(Error::TooLarge(_))
+        ));
+        assert!(uv_sphere(0, 8, 1.0).is_err());
     }
 }

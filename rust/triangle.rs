@@ -86,17 +86,23 @@ pub fn closest_point(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> TriangleHit {
     if d3 >= 0.0 && d4 <= d3 {
         return corner(b, 1);
     }
+    // The region tests multiply two dot products, i.e. fourth powers of the
+    // mesh's lengths: in float32 they underflow for triangles under ~1e-9
+    // and overflow past ~1e9 (distances off by up to 181x at scales 1e-10
+    // and 1e12). In float64 they hold for every coordinate the kernels
+    // accept, at the cost of a few scalar multiplies per candidate.
+    let [d1, d2, d3, d4] = [d1, d2, d3, d4].map(f64::from);
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
         let denominator = d1 - d3;
         if denominator > 0.0 {
-            let v = d1 / denominator;
+            let v = (d1 / denominator) as f32;
             return edge(a + ab * v, [1.0 - v, v, 0.0], 0);
         }
     }
     let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
+    let d5 = f64::from(ab.dot(cp));
+    let d6 = f64::from(ac.dot(cp));
     if d6 >= 0.0 && d5 <= d6 {
         return corner(c, 2);
     }
@@ -104,7 +110,7 @@ pub fn closest_point(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> TriangleHit {
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
         let denominator = d2 - d6;
         if denominator > 0.0 {
-            let w = d2 / denominator;
+            let w = (d2 / denominator) as f32;
             return edge(a + ac * w, [1.0 - w, 0.0, w], 2);
         }
     }
@@ -112,7 +118,7 @@ pub fn closest_point(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> TriangleHit {
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let denominator = (d4 - d3) + (d5 - d6);
         if denominator > 0.0 {
-            let w = (d4 - d3) / denominator;
+            let w = ((d4 - d3) / denominator) as f32;
             return edge(b + (c - b) * w, [0.0, 1.0 - w, w], 1);
         }
     }
@@ -121,13 +127,13 @@ pub fn closest_point(p: Vec3A, a: Vec3A, b: Vec3A, c: Vec3A) -> TriangleHit {
     // error is ~1e-7 of |ab|²|ac|². Below 1e-6 of that (corner angles under
     // ~0.06°) the interior formula is noise, so use the edges instead: the
     // answer is then off by at most the sliver's height.
-    let solid = sum > 1e-6 * ab.length_squared() * ac.length_squared();
+    let solid = sum > 1e-6 * f64::from(ab.length_squared()) * f64::from(ac.length_squared());
     if !solid {
         return closest_on_degenerate(p, [a, b, c]);
     }
     let inverse = 1.0 / sum;
-    let v = vb * inverse;
-    let w = vc * inverse;
+    let v = (vb * inverse) as f32;
+    let w = (vc * inverse) as f32;
     TriangleHit {
         point: a + ab * v + ac * w,
         barycentric: [1.0 - v - w, v, w],
@@ -214,5 +220,30 @@ mod tests {
         }
         let hit = closest_point(p, Vec3A::ZERO, Vec3A::X, Vec3A::X * 2.0);
         assert!((hit.point - vec3a(0.3, 0.0, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn answers_scale_with_the_mesh_from_1e_minus_10_to_1e12() {
+        let (a, b, c) = (
+            vec3a(0.0, 0.0, 0.0),
+            vec3a(1.0, 0.0, 0.0),
+            vec3a(0.2, 0.9, 0.1),
+        );
+        let probes = [
+            vec3a(0.3, 0.3, 0.5),
+            vec3a(2.0, -0.1, 0.3),
+            vec3a(1.0, 1.0, -0.2),
+        ];
+        for scale in [1e-10f32, 1e-5, 1e6, 1e12] {
+            for p in probes {
+                let unit = (p - closest_point(p, a, b, c).point).length();
+                let hit = closest_point(p * scale, a * scale, b * scale, c * scale);
+                let scaled = (p * scale - hit.point).length() / scale;
+                assert!(
+                    (scaled - unit).abs() < 1e-4 * unit.max(1.0),
+                    "scale {scale}: {scaled} against {unit}"
+                );
+            }
+        }
     }
 }

@@ -45,7 +45,7 @@ def test_point_tree_input_is_checked() -> None:
         PointTree(np.zeros((0, 3)))
     with pytest.raises(ValueError, match="non-finite"):
         PointTree(np.array([[0.0, np.nan, 0.0]]))
-    with pytest.raises(ValueError, match="k: expected at least 1"):
+    with pytest.raises(ValueError, match="k: expected an integer >= 1"):
         PointTree(np.zeros((3, 3))).nearest(np.zeros((1, 3)), 0)
 
 

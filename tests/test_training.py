@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from sizer._atomic import temporary_name
 from sizer.data import SampleEntry, write_manifest, write_sample
 from sizer.training import TrainConfig, load_checkpoint, load_config, train
 from sizer.training.cli import main, preset_path
@@ -208,7 +209,14 @@ def test_resume_equals_an_uninterrupted_run(
         train(config(tmp_path / "parts"))
     monkeypatch.undo()
     (tmp_path / "parts" / "metrics.csv").write_text("epoch,split\n0,train\n")  # a torn log
+    # The empty temporary a kill during torch.save leaves behind.
+    dead = subprocess.Popen([sys.executable, "-c", ""])
+    dead.wait()
+    host = temporary_name(tmp_path / "x").name.split(".")[-4]
+    leftover = tmp_path / "parts" / f".checkpoint.pt.{host}.{dead.pid}.1.tmp"
+    leftover.write_bytes(b"")
     resumed = train(config(tmp_path / "parts"), resume=True)
+    assert not leftover.exists()
     for name, value in whole.model.state_dict().items():
         assert torch.equal(value, resumed.model.state_dict()[name]), name
     assert resumed.metrics == whole.metrics
@@ -278,6 +286,33 @@ def test_two_ddp_processes_equal_one(tiny_dataset: Path, tmp_path: Path) -> None
     for name, value in one["model"].items():
         torch.testing.assert_close(two["model"][name], value, atol=1e-6, rtol=1e-4)
     assert two["metrics"][0]["loss"] == pytest.approx(one["metrics"][0]["loss"], rel=1e-5)
+
+
+class _RunsACommand:
+    """A pickle payload that runs a shell command when unpickled."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple[object, tuple[str]]:
+        return os.system, (f"touch {self.marker}",)
+
+
+def test_a_crafted_checkpoint_cannot_run_code(tmp_path: Path) -> None:
+    from sizer.models.pretrained import export_weights
+    from sizer.training import load_model
+
+    marker = tmp_path / "ran"
+    checkpoint = tmp_path / "run" / "checkpoint.pt"
+    checkpoint.parent.mkdir()
+    torch.save({"identity": {}, "config": _RunsACommand(marker)}, checkpoint)
+    with pytest.raises(ValueError, match="unreadable checkpoint"):
+        load_checkpoint(checkpoint)
+    with pytest.raises(ValueError, match="unreadable checkpoint"):
+        load_model(checkpoint, None)
+    with pytest.raises(ValueError, match="unreadable checkpoint"):
+        export_weights(checkpoint, tmp_path / "w.pt")
+    assert not marker.exists()
 
 
 def test_bad_input(tmp_path: Path) -> None:

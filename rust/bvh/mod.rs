@@ -391,7 +391,7 @@ mod tests {
 
     #[test]
     fn closest_matches_brute_force_on_a_sphere() {
-        let (vertices, faces) = uv_sphere(12, 16, 1.0);
+        let (vertices, faces) = uv_sphere(12, 16, 1.0).unwrap();
         let bvh = MeshBvh::new(&vertices, &faces).unwrap();
         let queries: Vec<[f32; 3]> = (0..200)
             .map(|i| {
@@ -413,7 +413,7 @@ mod tests {
 
     #[test]
     fn signed_distance_is_negative_inside_a_sphere() {
-        let (vertices, faces) = uv_sphere(24, 32, 1.0);
+        let (vertices, faces) = uv_sphere(24, 32, 1.0).unwrap();
         let bvh = MeshBvh::new(&vertices, &faces).unwrap();
         let inside = bvh.signed_distances(&[[0.0, 0.0, 0.0], [0.0, 0.0, 0.9], [0.5, 0.0, 0.0]]);
         assert!(inside.iter().all(|&d| d < 0.0), "{inside:?}");

@@ -119,14 +119,33 @@ pub fn save_mesh(path: &Path, mesh: &MeshData, ply_format: PlyFormat) -> Result<
     } else {
         write_ply(mesh, ply_format)
     };
-    let mut temporary = path.as_os_str().to_owned();
-    temporary.push(format!(".tmp{}", std::process::id()));
-    let temporary = std::path::PathBuf::from(temporary);
+    let temporary = temporary_path(path);
     std::fs::write(&temporary, &bytes).map_err(|e| Error::io(&name, e))?;
     std::fs::rename(&temporary, path).map_err(|e| {
         let _ = std::fs::remove_file(&temporary);
         Error::io(&name, e)
     })
+}
+
+/// A temporary name beside `path`, unique to this process and call: threads
+/// (or calls) saving the same path at once each write their own file, and
+/// the last rename wins with a whole file.
+fn temporary_path(path: &Path) -> std::path::PathBuf {
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.{call}.tmp", std::process::id()))
+}
+
+/// The bytes after a UTF-8 byte-order mark, if the file starts with one
+/// (editors on Windows write it; left in, it hides the first keyword).
+fn without_bom(bytes: &[u8]) -> &[u8] {
+    bytes
+        .strip_prefix(b"\xEF\xBB\xBF".as_slice())
+        .unwrap_or(bytes)
 }
 
 /// Where a byte offset falls, as a 1-based line number (for messages only).

@@ -115,6 +115,8 @@ struct BatchedQuery<'a> {
     points: &'a [f32],
     batch: usize,
     vertex_count: usize,
+    /// Query points per set (kept for the output shape of an empty batch).
+    count: usize,
 }
 
 impl<'a> BatchedQuery<'a> {
@@ -139,6 +141,7 @@ impl<'a> BatchedQuery<'a> {
             points: slice(points, "points")?,
             batch: vs[0],
             vertex_count: vs[1],
+            count: ps[1],
         })
     }
 
@@ -165,9 +168,9 @@ pub(super) fn closest_points_batched<'py>(
         let (v, f, p) = query.rows()?;
         bvh::closest_points_batched(v, f, p, batch)
     })?;
-    let count = result.distances.len() / batch.max(1);
+    let count = query.count;
     Ok((
-        batched_rows_to_py(py, result.points.into_flattened(), batch, 3),
+        batched_rows_to_py(py, result.points.into_flattened(), batch, count),
         Array2::from_shape_vec((batch, count), result.distances)
             .expect("one distance per query")
             .into_pyarray(py),
@@ -177,7 +180,7 @@ pub(super) fn closest_points_batched<'py>(
         )
         .expect("one face per query")
         .into_pyarray(py),
-        batched_rows_to_py(py, result.barycentric.into_flattened(), batch, 3),
+        batched_rows_to_py(py, result.barycentric.into_flattened(), batch, count),
     ))
 }
 
@@ -194,8 +197,7 @@ pub(super) fn signed_distances_batched<'py>(
         let (v, f, p) = query.rows()?;
         bvh::signed_distances_batched(v, f, p, batch)
     })?;
-    let count = result.len() / batch.max(1);
-    Ok(Array2::from_shape_vec((batch, count), result)
+    Ok(Array2::from_shape_vec((batch, query.count), result)
         .expect("one distance per query")
         .into_pyarray(py))
 }

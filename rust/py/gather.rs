@@ -45,7 +45,12 @@ fn gather_forward<'py, T: numpy::Element + gather::Real>(
         gather::gather_sum(shape, w, i, mesh::as_rows(s), &mut out)?;
         Ok(out)
     })?;
-    Ok(batched_rows_to_py(py, out.into_flattened(), shape.batch, 3))
+    Ok(batched_rows_to_py(
+        py,
+        out.into_flattened(),
+        shape.batch,
+        shape.rows,
+    ))
 }
 
 type GatherGradients<'py, T> = (Bound<'py, PyArray3<T>>, Bound<'py, PyArray3<T>>);
@@ -93,7 +98,12 @@ fn gather_backward<'py, T: numpy::Element + gather::Real>(
         Array3::from_shape_vec((shape.batch, shape.rows, shape.k), grad_weights)
             .expect("one gradient per weight")
             .into_pyarray(py),
-        batched_rows_to_py(py, grad_sources.into_flattened(), shape.batch, 3),
+        batched_rows_to_py(
+            py,
+            grad_sources.into_flattened(),
+            shape.batch,
+            shape.sources,
+        ),
     ))
 }
 

@@ -46,13 +46,14 @@ pub(super) fn save_mesh(
 ) -> PyResult<()> {
     require_columns(vertices.shape(), 3, "vertices")?;
     require_columns(faces.shape(), 3, "faces")?;
-    let vertex_rows = mesh::points(slice(&vertices, "vertices")?, "vertices").map_err(to_py)?;
+    let vertex_rows =
+        mesh::finite_points(slice(&vertices, "vertices")?, "vertices").map_err(to_py)?;
     let face_rows = mesh::triangles(slice(&faces, "faces")?, vertex_rows.len()).map_err(to_py)?;
     let normal_rows = match &normals {
         Some(n) => {
             require_columns(n.shape(), 3, "normals")?;
             Some(
-                mesh::points(slice(n, "normals")?, "normals")
+                mesh::finite_points(slice(n, "normals")?, "normals")
                     .map_err(to_py)?
                     .to_vec(),
             )

@@ -73,7 +73,7 @@ pub(super) fn face_normals<'py>(
     faces: PyReadonlyArray2<'_, i32>,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
     let meshes = MeshBatch::new(&vertices, &faces)?;
-    let batch = meshes.batch;
+    let (batch, face_count) = (meshes.batch, meshes.faces.len() / 3);
     let normals = run(py, || {
         let (v, faces) = meshes.rows()?;
         if batch == 1 {
@@ -84,7 +84,12 @@ pub(super) fn face_normals<'py>(
             measures::face_normals_batched(v, faces, batch)
         }
     })?;
-    Ok(batched_rows_to_py(py, normals.into_flattened(), batch, 3))
+    Ok(batched_rows_to_py(
+        py,
+        normals.into_flattened(),
+        batch,
+        face_count,
+    ))
 }
 
 /// Area-weighted unit vertex normals `(B, V, 3)` of a `(B, V, 3)` batch.
@@ -100,7 +105,12 @@ pub(super) fn vertex_normals<'py>(
         let (v, faces) = meshes.rows()?;
         measures::vertex_normals_batched(v, faces, batch)
     })?;
-    Ok(batched_rows_to_py(py, normals.into_flattened(), batch, 3))
+    Ok(batched_rows_to_py(
+        py,
+        normals.into_flattened(),
+        batch,
+        meshes.vertex_count,
+    ))
 }
 
 /// Mean Euclidean distance between corresponding vertices, per mesh `(B,)`.

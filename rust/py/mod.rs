@@ -15,7 +15,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArray3};
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyMemoryError, PyOSError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 
 use crate::error::Error;
@@ -23,6 +25,7 @@ use crate::error::Error;
 fn to_py(error: Error) -> PyErr {
     match error {
         Error::Invalid(_) | Error::Parse { .. } => PyValueError::new_err(error.to_string()),
+        Error::TooLarge(_) => PyMemoryError::new_err(error.to_string()),
         Error::NotFound(path) => PyFileNotFoundError::new_err(format!("no such file: {path}")),
         Error::Io { .. } => PyOSError::new_err(error.to_string()),
     }
@@ -71,14 +74,15 @@ fn rows_to_py<'py, const N: usize>(
         .into_pyarray(py)
 }
 
+/// `(batch, rows, 3)` from a flat buffer. `rows` is given, not derived from
+/// the length: an empty batch still has its shape.
 fn batched_rows_to_py<'py, T: numpy::Element>(
     py: Python<'py>,
     flat: Vec<T>,
     batch: usize,
-    columns: usize,
+    rows: usize,
 ) -> Bound<'py, PyArray3<T>> {
-    let rows = flat.len() / columns / batch.max(1);
-    Array3::from_shape_vec((batch, rows, columns), flat)
+    Array3::from_shape_vec((batch, rows, 3), flat)
         .expect("batched rows divide evenly")
         .into_pyarray(py)
 }

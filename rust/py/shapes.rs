@@ -3,7 +3,7 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::{MeshArrays, faces_to_py, rows_to_py};
+use super::{MeshArrays, faces_to_py, rows_to_py, to_py};
 
 /// A closed UV sphere: `(vertices (V, 3), faces (F, 3))`.
 #[pyfunction]
@@ -19,7 +19,7 @@ pub(super) fn uv_sphere(
              got {rings}, {segments}, {radius}"
         )));
     }
-    let (vertices, faces) = crate::shapes::uv_sphere(rings, segments, radius);
+    let (vertices, faces) = crate::shapes::uv_sphere(rings, segments, radius).map_err(to_py)?;
     Ok((rows_to_py(py, vertices), faces_to_py(py, faces)))
 }
 
@@ -36,7 +36,7 @@ pub(super) fn body_like(
             "body_like needs rings >= 1 and segments >= 3, got {rings}, {segments}"
         )));
     }
-    let (vertices, faces) = crate::shapes::body_like(rings, segments, seed);
+    let (vertices, faces) = crate::shapes::body_like(rings, segments, seed).map_err(to_py)?;
     Ok((rows_to_py(py, vertices), faces_to_py(py, faces)))
 }
 

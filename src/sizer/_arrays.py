@@ -5,11 +5,16 @@ vertices become C-contiguous float32 (any real dtype is accepted; float64 is
 rounded to float32, the precision of the kernels), faces and index arrays
 become int32/int64 when every value fits (otherwise a ValueError), and a
 wrong shape raises a ValueError saying what was expected and what came.
-CPU torch tensors are accepted wherever arrays are.
+CPU torch tensors (any dtype, bfloat16 included) are accepted wherever
+arrays are. Scalar arguments go through `count` and `number`, so a
+negative, huge, fractional or NaN value is a ValueError too, never an
+OverflowError from the binding or numpy.
 """
 
 from __future__ import annotations
 
+import math
+import operator
 from typing import Any
 
 import numpy as np
@@ -19,7 +24,13 @@ from numpy.typing import DTypeLike, NDArray
 def to_numpy(value: Any, name: str) -> NDArray[Any]:
     """An ndarray view of `value` (arrays, sequences or CPU torch tensors)."""
     if hasattr(value, "detach") and hasattr(value, "cpu"):
-        value = value.detach().cpu().numpy()
+        tensor = value.detach().cpu()
+        try:
+            value = tensor.numpy()
+        except TypeError:  # dtypes numpy lacks (bfloat16): widen losslessly
+            if not tensor.is_floating_point():
+                raise ValueError(f"{name}: unsupported tensor dtype {tensor.dtype}") from None
+            value = tensor.double().numpy()
     try:
         array = np.asarray(value)
     except (TypeError, ValueError) as error:
@@ -107,3 +118,34 @@ def check_shape(array: NDArray[Any], name: str, shape: tuple[int | None, ...]) -
 def require_nonempty(array: NDArray[Any], name: str, axis: int = -2) -> None:
     if array.shape[axis] == 0:
         raise ValueError(f"{name}: the mesh is empty")
+
+
+def count(value: Any, name: str, minimum: int = 0, maximum: int = 2**63 - 1) -> int:
+    """`value` as a Python int in `[minimum, maximum]` (integral floats are
+    accepted; bools, fractions and NaN are not)."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name}: expected an integer, got {value!r}")
+    try:
+        number = operator.index(value)
+    except TypeError:
+        if not (isinstance(value, float | np.floating) and math.isfinite(value) and value % 1 == 0):
+            raise ValueError(f"{name}: expected an integer, got {value!r}") from None
+        number = int(value)
+    if not minimum <= number <= maximum:
+        wanted = f">= {minimum}" if maximum == 2**63 - 1 else f"in [{minimum}, {maximum}]"
+        raise ValueError(f"{name}: expected an integer {wanted}, got {number}")
+    return number
+
+
+def number(value: Any, name: str, *, minimum: float = -math.inf, positive: bool = False) -> float:
+    """`value` as a finite float, at least `minimum` (above 0 when `positive`)."""
+    try:
+        result = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    if positive and not (math.isfinite(result) and result > 0):
+        raise ValueError(f"{name}: expected a positive number, got {value!r}")
+    if not (math.isfinite(result) and result >= minimum):
+        wanted = f"a finite number >= {minimum}" if minimum > -math.inf else "a finite number"
+        raise ValueError(f"{name}: expected {wanted}, got {value!r}")
+    return result

@@ -8,12 +8,15 @@ mod write;
 
 use rayon::prelude::*;
 
-use super::{MeshData, line_of};
+use super::{MeshData, line_of, without_bom};
 use crate::error::{Error, Result};
 use chunk::{Chunk, ParseError, Totals, parse_chunk, split_lines};
 pub use write::write_obj;
 
 pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshData> {
+    let bytes = without_bom(bytes);
+    let unified = unified_line_endings(bytes);
+    let bytes = unified.as_deref().unwrap_or(bytes);
     let pieces = split_lines(bytes);
     let chunks: Vec<Chunk> = pieces
         .par_iter()
@@ -89,6 +92,21 @@ pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshData> {
         uvs: uv_faces.is_some().then_some(uvs),
         uv_faces,
     })
+}
+
+/// A copy with every lone CR (classic Mac line endings) turned into LF, or
+/// `None` when there is none: read as spaces, such a file would be one long
+/// line holding a single vertex.
+fn unified_line_endings(bytes: &[u8]) -> Option<Vec<u8>> {
+    let lone = |at: usize| bytes.get(at + 1) != Some(&b'\n');
+    memchr::memchr_iter(b'\r', bytes).find(|&at| lone(at))?;
+    let mut copy = bytes.to_vec();
+    for at in memchr::memchr_iter(b'\r', bytes) {
+        if lone(at) {
+            copy[at] = b'\n';
+        }
+    }
+    Some(copy)
 }
 
 fn flatten_corners(corners: &mut [[[i32; 3]; 3]]) -> &mut [i32] {
@@ -228,8 +246,23 @@ mod tests {
     }
 
     #[test]
+    fn reads_cr_only_line_endings_and_a_byte_order_mark() {
+        let expected = parse("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        assert_eq!(
+            parse("v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r").unwrap(),
+            expected
+        );
+        assert_eq!(
+            parse("\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap(),
+            expected
+        );
+        let error = parse("v 0 0 0\rv 1 0 0\rf 1 2 9\r").unwrap_err();
+        assert!(error.to_string().starts_with("test.obj:3:"), "{error}");
+    }
+
+    #[test]
     fn agrees_with_tobj_on_a_mesh_in_first_use_order() {
-        let (vertices, faces) = crate::shapes::uv_sphere(5, 7, 1.0);
+        let (vertices, faces) = crate::shapes::uv_sphere(5, 7, 1.0).unwrap();
         let text = write_obj(&MeshData {
             vertices: vertices.clone(),
             faces: faces.clone(),
@@ -252,7 +285,7 @@ mod tests {
 
     #[test]
     fn large_files_parse_in_chunks_identically() {
-        let (vertices, faces) = crate::shapes::uv_sphere(300, 400, 1.0);
+        let (vertices, faces) = crate::shapes::uv_sphere(300, 400, 1.0).unwrap();
         let mesh = MeshData {
             vertices,
             faces,

@@ -44,6 +44,19 @@ impl Scalar {
         })
     }
 
+    fn name(self) -> &'static str {
+        match self {
+            Scalar::I8 => "char",
+            Scalar::U8 => "uchar",
+            Scalar::I16 => "short",
+            Scalar::U16 => "ushort",
+            Scalar::I32 => "int",
+            Scalar::U32 => "uint",
+            Scalar::F32 => "float",
+            Scalar::F64 => "double",
+        }
+    }
+
     fn size(self) -> usize {
         match self {
             Scalar::I8 | Scalar::U8 => 1,
@@ -51,6 +64,22 @@ impl Scalar {
             Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
             Scalar::F64 => 8,
         }
+    }
+
+    /// Whether an ascii value is one this type can hold: integers in range,
+    /// floats within f32 (a larger value would be read as infinity).
+    fn holds(self, value: f64) -> bool {
+        let (low, high) = match self {
+            Scalar::I8 => (i8::MIN as f64, i8::MAX as f64),
+            Scalar::U8 => (0.0, u8::MAX as f64),
+            Scalar::I16 => (i16::MIN as f64, i16::MAX as f64),
+            Scalar::U16 => (0.0, u16::MAX as f64),
+            Scalar::I32 => (i32::MIN as f64, i32::MAX as f64),
+            Scalar::U32 => (0.0, u32::MAX as f64),
+            Scalar::F32 => return value.abs() <= f32::MAX as f64,
+            Scalar::F64 => return true,
+        };
+        value.fract() == 0.0 && (low..=high).contains(&value)
     }
 
     /// Decode one little-endian value (the caller checked the length).
@@ -254,6 +283,50 @@ mod tests {
         let mesh = parse_ply(text.as_bytes(), "q.ply").unwrap();
         assert_eq!(mesh.faces, vec![[0, 1, 2], [0, 2, 3]]);
         assert!(mesh.normals.is_none());
+    }
+
+    const XYZ: &str = "property float x\nproperty float y\nproperty float z\n";
+
+    #[test]
+    fn counts_past_what_the_body_holds_are_refused_before_allocating() {
+        for count in ["4294967295", "18446744073709551615"] {
+            for format in ["ascii", "binary_little_endian"] {
+                let text = format!(
+                    "ply\nformat {format} 1.0\nelement vertex {count}\n{XYZ}end_header\n0 0 0\n"
+                );
+                let error = parse_ply(text.as_bytes(), "c.ply").unwrap_err().to_string();
+                assert!(error.contains("declares"), "{error}");
+            }
+        }
+        let text = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n\
+                    property float z\nelement empty 1000000000000\nend_header\n0 0 0\n";
+        assert!(parse_ply(text.as_bytes(), "e.ply").is_err());
+    }
+
+    #[test]
+    fn ascii_values_must_fit_their_type_and_binary_normals_be_finite() {
+        let text = format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\n{XYZ}property uchar red\n\
+             element face 1\nproperty list uchar int vertex_indices\nend_header\n\
+             0 0 0 75844\n1 0 0 0\n0 1 0 0\n3 0 1 2\n"
+        );
+        let error = parse_ply(text.as_bytes(), "t.ply").unwrap_err().to_string();
+        assert!(
+            error.starts_with("t.ply:11:") && error.contains("uchar"),
+            "{error}"
+        );
+        let mut mesh = sample();
+        mesh.normals = Some(vec![[f32::NAN, 0.0, 1.0]; 4]);
+        let bytes = write_ply(&mesh, PlyFormat::BinaryLittleEndian);
+        let error = parse_ply(&bytes, "n.ply").unwrap_err().to_string();
+        assert!(error.contains("normal"), "{error}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped() {
+        let mut bytes = b"\xEF\xBB\xBF".to_vec();
+        bytes.extend(write_ply(&sample(), PlyFormat::Ascii));
+        assert_eq!(parse_ply(&bytes, "b.ply").unwrap(), sample());
     }
 
     #[test]

@@ -1,9 +1,9 @@
 //! Reading a PLY body (ascii or binary little-endian) element by element,
 //! with in-place fast paths for the usual binary layouts.
 
-use super::{Element, Property, Scalar, parse_error, parse_header};
+use super::{Element, Header, Property, Scalar, parse_error, parse_header};
 use crate::error::Result;
-use crate::io::MeshData;
+use crate::io::{MeshData, without_bom};
 
 /// Reads values one at a time from either encoding.
 enum Cursor<'a> {
@@ -54,7 +54,12 @@ impl Cursor<'_> {
                     return Err(parse_error(name, *line, "body ends early"));
                 }
                 match fast_float2::parse::<f64, _>(token) {
-                    Ok(value) if value.is_finite() => Ok(value),
+                    Ok(value) if value.is_finite() && kind.holds(value) => Ok(value),
+                    Ok(value) if value.is_finite() => Err(parse_error(
+                        name,
+                        *line,
+                        format!("{value} does not fit the declared type {}", kind.name()),
+                    )),
                     _ => Err(parse_error(
                         name,
                         *line,
@@ -76,6 +81,48 @@ impl Cursor<'_> {
     }
 }
 
+/// Refuse element counts the body cannot hold before anything is reserved
+/// for them: every value takes at least its size in binary and one
+/// character in ascii, and an element without properties cannot be read.
+fn check_counts(header: &Header, body_bytes: usize, name: &str) -> Result<()> {
+    let mut needed: u128 = 0;
+    for element in &header.elements {
+        if element.count > 0 && element.properties.is_empty() {
+            return Err(parse_error(
+                name,
+                0,
+                format!("element {} has no properties", element.name),
+            ));
+        }
+        let row: u128 = element
+            .properties
+            .iter()
+            .map(|property| {
+                let first = match property {
+                    Property::Scalar { kind, .. } | Property::List { count: kind, .. } => *kind,
+                };
+                if header.binary {
+                    first.size() as u128
+                } else {
+                    1
+                }
+            })
+            .sum();
+        needed += row * element.count as u128;
+    }
+    if needed > body_bytes as u128 {
+        return Err(parse_error(
+            name,
+            0,
+            format!(
+                "the header declares elements that need at least {needed} bytes, \
+                 but the body holds {body_bytes} (truncated file or a bad count?)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn list_length(value: f64, name: &str, line: usize) -> Result<usize> {
     if value < 0.0 || value.fract() != 0.0 {
         return Err(parse_error(name, line, format!("bad list length {value}")));
@@ -84,8 +131,10 @@ fn list_length(value: f64, name: &str, line: usize) -> Result<usize> {
 }
 
 pub fn parse_ply(bytes: &[u8], name: &str) -> Result<MeshData> {
+    let bytes = without_bom(bytes);
     let header = parse_header(bytes, name)?;
     let body = &bytes[header.body_start..];
+    check_counts(&header, body.len(), name)?;
     let mut cursor = if header.binary {
         Cursor::Binary {
             bytes: body,
@@ -207,6 +256,31 @@ fn read_vertices(
             name,
             0,
             format!("vertex {row} has a non-finite coordinate"),
+        ));
+    }
+    // Binary values are not checked as they are read (ascii ones are): a
+    // NaN or a double past f32 must not load as a normal or a texture
+    // coordinate either.
+    if let Some(row) = normals
+        .iter()
+        .flatten()
+        .position(|n| !n.iter().all(|c| c.is_finite()))
+    {
+        return Err(parse_error(
+            name,
+            0,
+            format!("vertex {row} has a non-finite normal"),
+        ));
+    }
+    if let Some(row) = coordinates
+        .iter()
+        .flatten()
+        .position(|t| !t.iter().all(|c| c.is_finite()))
+    {
+        return Err(parse_error(
+            name,
+            0,
+            format!("vertex {row} has a non-finite texture coordinate"),
         ));
     }
     mesh.normals = normals;

@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sizer._atomic import replacing
+
 __all__ = [
     "FORMAT",
     "SIZES",
@@ -98,13 +100,8 @@ def sha256(path: str | os.PathLike[str]) -> str:
 
 
 def _atomic_replace(path: Path, write: Any) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+    with replacing(path) as temporary:
         write(temporary)
-        os.replace(temporary, path)
-    finally:
-        if temporary.exists():
-            temporary.unlink()
 
 
 def write_sample(

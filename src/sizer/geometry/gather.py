@@ -98,6 +98,15 @@ class GatherSum(torch.autograd.Function):
     ) -> torch.Tensor:
         if weights.dtype != sources.dtype:
             raise ValueError(f"weights are {weights.dtype} but sources are {sources.dtype}")
+        # Integers would be rounded through float32 by the kernel; half
+        # precisions have no numpy form on the CPU.
+        supported = (torch.float32, torch.float64) if weights.device.type == "cpu" else None
+        if not weights.is_floating_point() or (supported and weights.dtype not in supported):
+            raise ValueError(
+                f"weights and sources: expected float32 or float64 tensors, got {weights.dtype}"
+            )
+        if indices.is_floating_point() or indices.is_complex():
+            raise ValueError(f"indices: expected an integer tensor, got {indices.dtype}")
         indices = indices.to(device=weights.device, dtype=torch.long)
         ctx.save_for_backward(weights, indices, sources)
         if weights.device.type != "cpu":

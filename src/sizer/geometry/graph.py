@@ -36,6 +36,7 @@ def mesh_edges(faces: Any, num_vertices: int | None = None) -> NDArray[np.int64]
     raw = _arrays.integer_array(faces, "faces", (None, 3), dtype=np.int64)
     if num_vertices is None:
         num_vertices = int(raw.max()) + 1 if raw.size else 0
+    num_vertices = _arrays.count(num_vertices, "num_vertices")
     return _core.mesh_edges(_arrays.faces(raw, num_vertices), num_vertices)
 
 
@@ -74,9 +75,8 @@ def geodesic_knn(vertices: Any, faces: Any, anchors: Any, k: int) -> GeodesicNei
     an anchor (in particular, when it exceeds the mesh).
     """
     vertices, faces = _graph_args(vertices, faces)
-    if not isinstance(k, (int, np.integer)) or isinstance(k, bool) or k < 1:
-        raise ValueError(f"k: expected a positive integer, got {k!r}")
+    k = _arrays.count(k, "k", minimum=1)
     if k > len(vertices):
         raise ValueError(f"k = {k} is larger than the mesh ({len(vertices)} vertices)")
     ids = _vertex_ids(anchors, "anchors", len(vertices))
-    return GeodesicNeighbours(*_core.geodesic_knn(vertices, faces, ids, int(k)))
+    return GeodesicNeighbours(*_core.geodesic_knn(vertices, faces, ids, k))

@@ -47,9 +47,9 @@ class PointTree:
     def nearest(self, queries: Any, k: int = 1) -> Neighbours:
         """The `k` nearest points of each query (P, 3); k is capped at the
         number of points."""
-        if k < 1:
-            raise ValueError(f"k: expected at least 1, got {k}")
-        return Neighbours(*self._tree.nearest(_arrays.points(queries, "queries", batched=False), k))
+        k = _arrays.count(k, "k", minimum=1)
+        queries = _arrays.points(queries, "queries", batched=False)
+        return Neighbours(*self._tree.nearest(queries, min(k, self.num_points)))
 
 
 def cloud_normals(points: Any, k: int = 12, towards: Any | None = None) -> NDArray[np.float32]:
@@ -62,8 +62,7 @@ def cloud_normals(points: Any, k: int = 12, towards: Any | None = None) -> NDArr
     """
     cloud = _arrays.points(points, "points", batched=False)
     _arrays.require_nonempty(cloud, "points")
-    if k < 3:
-        raise ValueError(f"k: expected at least 3 neighbours for a plane, got {k}")
+    k = _arrays.count(k, "k (at least 3 neighbours make a plane)", minimum=3)
     neighbours = PointTree(cloud).nearest(cloud, k).indices
     patches = cloud[neighbours].astype(np.float64)  # (N, k, 3)
     centred = patches - patches.mean(axis=1, keepdims=True)
@@ -81,6 +80,7 @@ def mesh_components(faces: Any, num_vertices: int) -> NDArray[np.int64]:
     """Connected-component label (V,) of every vertex, joined by shared
     faces and numbered 0.. in order of first appearance (an unused vertex
     is a component of its own)."""
+    num_vertices = _arrays.count(num_vertices, "num_vertices")
     triangles = _arrays.faces(faces, num_vertices)
     labels: NDArray[np.int64] = _core.mesh_components(triangles, num_vertices)
     return labels
@@ -91,7 +91,6 @@ def cloud_components(points: Any, cell: float) -> NDArray[np.int64]:
     cubes of side `cell` and touching occupied cubes (26 neighbours) join;
     numbered 0.. in order of first appearance."""
     cloud = _arrays.points(points, "points", batched=False)
-    if not cell > 0:
-        raise ValueError(f"cell: expected a positive size, got {cell}")
-    labels: NDArray[np.int64] = _core.cloud_components(cloud, float(cell))
+    cell = _arrays.number(cell, "cell", positive=True)
+    labels: NDArray[np.int64] = _core.cloud_components(cloud, cell)
     return labels

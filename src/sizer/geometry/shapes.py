@@ -22,7 +22,11 @@ def uv_sphere(
     `rings * segments + 2` vertices and `2 * rings * segments` triangles.
     `uv_sphere(84, 82)` has SMPL's 6,890 vertices and 13,776 faces.
     """
-    return _core.uv_sphere(int(rings), int(segments), float(radius))
+    return _core.uv_sphere(
+        _arrays.count(rings, "rings", minimum=1),
+        _arrays.count(segments, "segments", minimum=3),
+        _arrays.number(radius, "radius", positive=True),
+    )
 
 
 def body_like(
@@ -34,7 +38,11 @@ def body_like(
     Not a human body; a stand-in with SMPL's vertex and face counts (by
     default) for benchmarks and demos that must not depend on a body model.
     """
-    return _core.body_like(int(rings), int(segments), int(seed))
+    return _core.body_like(
+        _arrays.count(rings, "rings", minimum=1),
+        _arrays.count(segments, "segments", minimum=3),
+        _arrays.count(seed, "seed", maximum=2**64 - 1),
+    )
 
 
 def sample_surface(
@@ -44,6 +52,8 @@ def sample_surface(
     the face each lies on: `(points (count, 3), face_ids (count,))`."""
     vertices = _arrays.points(vertices, "vertices", batched=False)
     faces = _arrays.faces(faces, len(vertices))
+    count = _arrays.count(count, "count")
+    seed = _arrays.count(seed, "seed")
     corners = vertices[faces].astype(np.float64)  # (F, 3, 3)
     areas = 0.5 * np.linalg.norm(
         np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
@@ -70,6 +80,8 @@ def points_near_surface(
     `[-max_offset, max_offset]` (inside and outside)."""
     vertices = _arrays.points(vertices, "vertices", batched=False)
     faces = _arrays.faces(faces, len(vertices))
+    max_offset = _arrays.number(max_offset, "max_offset", minimum=0.0)
+    seed = _arrays.count(seed, "seed", maximum=2**63 - 2)  # seed + 1 seeds the offsets
     points, face_ids = sample_surface(vertices, faces, count, seed)
     normals = vertex_normals(vertices, faces)[faces[face_ids]].mean(axis=1)
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)

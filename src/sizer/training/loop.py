@@ -18,6 +18,7 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader, Subset
 
+from sizer._atomic import remove_stale, replacing
 from sizer.training.checkpoint import (
     load_checkpoint,
     random_state,
@@ -196,8 +197,7 @@ def _metrics(epoch: int, split: str, sums: dict[str, float]) -> EpochMetrics:
 
 def _write_metrics(path: Path, rows: list[EpochMetrics]) -> None:
     terms = sorted({name for row in rows for name in row.terms})
-    temporary = path.with_name(f".{path.name}.tmp")
-    with open(temporary, "w", newline="") as handle:
+    with replacing(path) as temporary, open(temporary, "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["epoch", "split", "loss", "v_err_mm", *terms])
         for row in rows:
@@ -205,7 +205,6 @@ def _write_metrics(path: Path, rows: list[EpochMetrics]) -> None:
                 [row.epoch, row.split, f"{row.loss:.6g}", f"{row.v_err_mm:.4f}"]
                 + [f"{row.terms.get(name, 0.0):.6g}" for name in terms]
             )
-    os.replace(temporary, path)
 
 
 def train(config: TrainConfig, resume: bool = False) -> TrainResult:
@@ -227,6 +226,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
     optimiser = torch.optim.Adam(network.parameters(), lr=config.lr, eps=ADAM_EPS)
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale(out)  # a killed run's half-written checkpoint
     history: list[EpochMetrics] = []
     start = 0
     # Wall time of the epochs so far, across resumes (for model cards).

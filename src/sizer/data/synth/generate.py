@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from sizer._atomic import remove_stale
 from sizer.data.store import (
     SIZES,
     Manifest,
@@ -356,9 +357,9 @@ def synthesize(
                 "use another directory"
             )
     root.mkdir(parents=True, exist_ok=True)
-    # Temporary files of a killed run: never renamed into place, so garbage.
-    for stale in (root / "samples").glob(".*.tmp") if (root / "samples").is_dir() else ():
-        stale.unlink()
+    # Temporary files of a killed run (never renamed into place); those of a
+    # shard running beside this one stay.
+    remove_stale(root / "samples")
     model = body.load("default")
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
