@@ -4,6 +4,7 @@ gradients, and the SMPL file loaders on synthetic files in both layouts."""
 from __future__ import annotations
 
 import pickle
+import struct
 import sys
 import tempfile
 import types
@@ -297,6 +298,62 @@ def test_pickles_with_other_classes_are_refused(
     path.write_bytes(pickle.dumps(dict(model_arrays, weights=Exploit()), protocol=2))
     with pytest.raises(ValueError, match=r"refusing to load (posix|os|nt)\.system"):
         body.load(path)
+
+
+def test_a_crafted_array_shape_is_refused_before_allocating(tmp_path: Path) -> None:
+    # _reconstruct(ndarray, (600000000,), "b"): 600 MB asked for by 50 bytes.
+    crafted = (
+        b"\x80\x02cnumpy.core.multiarray\n_reconstruct\ncnumpy\nndarray\n"
+        + b"J"
+        + struct.pack("<i", 600_000_000)
+        + b"\x85U\x01b\x87R."
+    )
+    (tmp_path / "big.pkl").write_bytes(crafted)
+    with pytest.raises(ValueError, match=r"refusing an array reconstructed at shape"):
+        body.load(tmp_path / "big.pkl")
+
+
+def test_a_refused_pickle_leaves_no_trace_in_the_process(tmp_path: Path) -> None:
+    import copyreg
+
+    # BUILD on the reconstructor itself: sets an attribute on what it got.
+    crafted = b"\x80\x02ccopyreg\n_reconstructor\n}U\x06markerK\x01sb."
+    (tmp_path / "trace.pkl").write_bytes(crafted)
+    with pytest.raises(ValueError, match="expected a pickled dict"):
+        body.load(tmp_path / "trace.pkl")
+    assert not hasattr(copyreg._reconstructor, "marker")  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    ("crafted", "message"),
+    [
+        (b"\x80\x02c_codecs\nencode\nU\x01aU\x07nothing\x86R.", "refusing _codecs.encode"),
+        (b"\x80\x02cnumpy\ndtype\nU\x02f8\x85R}b.", "expected a pickled dict"),
+    ],
+)
+def test_any_unreadable_pickle_is_a_value_error(
+    tmp_path: Path, crafted: bytes, message: str
+) -> None:
+    (tmp_path / "bad.pkl").write_bytes(crafted)
+    with pytest.raises(ValueError, match=message):
+        body.load(tmp_path / "bad.pkl")
+
+
+def test_content_of_the_wrong_kind_is_a_value_error(
+    tmp_path: Path, model_arrays: dict[str, np.ndarray]
+) -> None:
+    for key, value in [("v_template", "NESTED"), ("kintree_table", "text"), ("f", {"a": 1})]:
+        raw = pickle.dumps(dict(model_arrays, **{key: value}), protocol=2)
+        # Lists nested 100,000 deep (too deep for pickle.dumps to write).
+        depth = 100_000
+        raw = raw.replace(b"X\x06\x00\x00\x00NESTED", b"]" * depth + b"a" * (depth - 1))
+        path = tmp_path / f"{key}.pkl"
+        path.write_bytes(raw)
+        with pytest.raises(ValueError, match=rf"{key}\.pkl"):
+            body.load(path)
+    (tmp_path / "torn.npz").write_bytes(b"PK\x03\x04" + b"\x00" * 40)
+    with pytest.raises(ValueError, match=r"torn\.npz"):
+        body.load(tmp_path / "torn.npz")
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")

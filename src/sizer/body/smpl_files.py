@@ -10,8 +10,10 @@ refuses anything else, so a pickle cannot run arbitrary code.
 from __future__ import annotations
 
 import io
+import math
 import os
 import pickle
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -57,26 +59,62 @@ _BUILTINS = {("copy_reg", "_reconstructor"), ("copyreg", "_reconstructor")}
 # Protocol-2 pickles written by Python 3 store bytes as _codecs.encode(str).
 
 
+def _reconstruct(subtype: Any, shape: Any, dtype: Any) -> Any:
+    """numpy's pickled-array constructor, admitting only the empty array
+    numpy's own pickles start from (the data comes after, in `__setstate__`,
+    checked against the shape): a crafted shape cannot allocate gigabytes."""
+    from numpy._core import multiarray
+
+    if not (isinstance(subtype, type) and issubclass(subtype, np.ndarray)):
+        raise pickle.UnpicklingError(f"refusing to reconstruct {subtype!r}")
+    if tuple(np.atleast_1d(np.asarray(shape, dtype=np.int64)).tolist()) != (0,):
+        raise pickle.UnpicklingError(f"refusing an array reconstructed at shape {shape!r}")
+    return multiarray._reconstruct(subtype, shape, dtype)
+
+
+def _scalar(dtype: Any, *data: Any) -> Any:
+    from numpy._core import multiarray
+
+    return multiarray.scalar(dtype, *data)
+
+
+def _copyreg_reconstructor(cls: Any, base: Any, state: Any) -> Any:
+    import copyreg
+
+    return copyreg._reconstructor(cls, base, state)  # type: ignore[attr-defined]
+
+
+def _encode(text: str, encoding: str = "utf-8") -> bytes:
+    if encoding != "latin1":  # what Python 3's protocol-2 pickles use
+        raise pickle.UnpicklingError(f"refusing _codecs.encode(..., {encoding!r})")
+    return text.encode("latin1")
+
+
 class _RestrictedUnpickler(pickle.Unpickler):
+    """Admits the classes SMPL files use and nothing else. Every callable it
+    hands out is made afresh for this unpickler: a pickle may set attributes
+    on what it gets (BUILD), and must not change state that outlives it (the
+    real `copyreg._reconstructor`, our stand-in classes)."""
+
     def find_class(self, module: str, name: str) -> Any:
+        def fresh(function: Any) -> Any:
+            def call(*args: Any) -> Any:
+                return function(*args)
+
+            return call
+
         if (module, name) in _NUMPY:
             if name in ("dtype", "ndarray"):
-                return getattr(np, name)
-            from numpy._core import multiarray
-
-            return getattr(multiarray, name)
+                return getattr(np, name)  # built-in types: attributes cannot be set
+            return fresh(_reconstruct if name == "_reconstruct" else _scalar)
         if (module, name) in _BUILTINS:
-            import copyreg
-
-            return copyreg._reconstructor  # type: ignore[attr-defined]
+            return fresh(_copyreg_reconstructor)
         if module in ("__builtin__", "builtins") and name == "object":
             return object
         if (module, name) == ("_codecs", "encode"):
-            import codecs
-
-            return codecs.encode
+            return fresh(_encode)
         if module == "chumpy" or module.startswith("chumpy."):
-            return _Chumpy
+            return type(name, (_Chumpy,), {})
         if module.startswith("scipy.sparse") and name in ("csc_matrix", "csr_matrix", "coo_matrix"):
             return type(name, (_ScipySparse,), {})
         raise pickle.UnpicklingError(f"refusing to load {module}.{name}")
@@ -98,13 +136,21 @@ def _to_array(value: Any, name: str) -> NDArray[Any]:
     return array
 
 
+# A joint regressor's dense size: SMPL-X's is 55 x 10,475; 50 M entries
+# (400 MB) leaves room for any body model and refuses a crafted shape.
+_DENSE_LIMIT = 50_000_000
+
+
 def _sparse_to_dense(matrix: _ScipySparse, name: str) -> NDArray[np.float64]:
     state = getattr(matrix, "state", None)
     state = state if isinstance(state, dict) else {}
     shape = state.get("_shape") or state.get("shape") or ()
     kind = type(matrix).__name__
     try:
-        dense = np.zeros(tuple(int(s) for s in shape))
+        dense_shape = tuple(int(s) for s in shape)
+        if len(dense_shape) != 2 or min(dense_shape) < 0 or math.prod(dense_shape) > _DENSE_LIMIT:
+            raise ValueError(f"a {dense_shape} matrix is not a joint regressor")
+        dense = np.zeros(dense_shape)
         data = np.asarray(state["data"], dtype=np.float64)
         if kind == "coo_matrix":
             np.add.at(dense, (np.asarray(state["row"]), np.asarray(state["col"])), data)
@@ -114,7 +160,7 @@ def _sparse_to_dense(matrix: _ScipySparse, name: str) -> NDArray[np.float64]:
         rows, cols = (indices, major) if kind == "csc_matrix" else (major, indices)
         np.add.at(dense, (rows, cols), data)
         return dense
-    except (KeyError, TypeError, ValueError, IndexError) as error:
+    except (KeyError, TypeError, ValueError, IndexError, OverflowError) as error:
         raise ValueError(f"{name}: unreadable sparse matrix ({error})") from None
 
 
@@ -125,8 +171,10 @@ def _read_pkl(path: Path) -> dict[str, Any]:
         content = _RestrictedUnpickler(io.BytesIO(raw), encoding="latin1").load()
     except pickle.UnpicklingError as error:
         raise ValueError(f"{path}: {error}") from None
-    except (EOFError, AttributeError, ImportError, IndexError, TypeError) as error:
-        raise ValueError(f"{path}: not a readable SMPL pickle ({error})") from None
+    except Exception as error:  # a crafted pickle can raise nearly any type
+        raise ValueError(
+            f"{path}: not a readable SMPL pickle ({type(error).__name__}: {error})"
+        ) from None
     if not isinstance(content, dict):
         raise ValueError(f"{path}: expected a pickled dict, got {type(content).__name__}")
     return content
@@ -134,14 +182,15 @@ def _read_pkl(path: Path) -> dict[str, Any]:
 
 def _read_npz(path: Path) -> dict[str, Any]:
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        # Our own handle: np.load leaves its file open when the zip is torn.
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
             return {key: archive[key] for key in archive.files}
     except ValueError as error:
         raise ValueError(
             f"{path}: {error} (store J_regressor densely; pickled objects are not loaded)"
         ) from None
-    except (OSError, EOFError) as error:
-        raise ValueError(f"{path}: not a readable .npz ({error})") from None
+    except (OSError, EOFError, zipfile.BadZipFile, MemoryError, RuntimeError) as error:
+        raise ValueError(f"{path}: not a readable .npz ({type(error).__name__}: {error})") from None
 
 
 def load_smpl(path: str | os.PathLike[str]) -> BodyModelData:
@@ -168,6 +217,16 @@ def load_smpl(path: str | os.PathLike[str]) -> BodyModelData:
     missing = [key for key in REQUIRED if key not in content]
     if missing:
         raise ValueError(f"{path}: missing {', '.join(missing)}")
+    try:
+        return _model_data(path, content)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+    except (TypeError, IndexError, LookupError, MemoryError, OverflowError) as error:
+        # Keys of the wrong kind (a string for an array, ragged nesting).
+        raise ValueError(f"{path}: unusable content ({type(error).__name__}: {error})") from None
+
+
+def _model_data(path: Path, content: dict[str, Any]) -> BodyModelData:
     arrays = {key: _to_array(content[key], key) for key in REQUIRED}
     template = arrays["v_template"].astype(np.float64)
     vertex_count = len(template)
