@@ -20,6 +20,7 @@ import torch
 from sizer import body, garments
 from sizer.data import (
     SIZES,
+    SampleEntry,
     SizePairs,
     SizerDataset,
     data_card,
@@ -195,6 +196,47 @@ def test_a_failed_sample_is_logged_left_out_and_not_retried(
     card = data_card(tmp_path)
     assert card.failed == {failing.id: made[2]}
     assert f"failed: 1 ({failing.id}: non-finite" in card.to_markdown()
+
+
+def test_damaged_files_are_remade_or_named_never_a_traceback(
+    tiny: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    from sizer.data.store import read_timings
+    from sizer.data.synth import generate
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny, copy)
+    first, second, third = read_manifest(copy).samples[:3]
+    truncated, flipped = copy / first.file, copy / second.file
+    truncated.write_bytes(truncated.read_bytes()[: truncated.stat().st_size // 2])
+    damaged = bytearray(flipped.read_bytes())
+    damaged[len(damaged) // 2] ^= 0xFF  # inside a member: a CRC error on reading it
+    flipped.write_bytes(bytes(damaged))
+    # A restart remakes both instead of stopping at the first.
+    assert not generate._is_complete(truncated)
+    assert not generate._is_complete(flipped)
+    assert generate._is_complete(copy / third.file)
+    for entry in (first, second):
+        unverified = dataclasses.replace(entry, sha256="")
+        with pytest.raises(ValueError, match=rf"{entry.file}: unreadable sample file"):
+            read_sample(copy, unverified)
+    with pytest.raises(ValueError, match=rf"{first.file}"):
+        data_card(copy)
+    # The generation log: a torn last line (a killed writer) is skipped, a
+    # line that is not a record is an error naming the file and line.
+    log = copy / "timings.jsonl"
+    log.write_text('{"id": "a", "seconds": 1.5}\n{"id": "b", "sec')
+    assert read_timings(copy).seconds == {"a": 1.5}
+    assert "torn last line" in caplog.text
+    log.write_text('{"id": "a", "seconds": 1.5}\n[1, 2]\n{"id": "b", "seconds": 2}\n')
+    with pytest.raises(ValueError, match=r"timings\.jsonl:2: not a timing record"):
+        read_timings(copy)
+
+
+@pytest.mark.parametrize("file", ["../outside.npz", "/etc/passwd", "samples/../../x.npz", ""])
+def test_manifest_files_stay_inside_the_dataset(file: str) -> None:
+    with pytest.raises(ValueError, match="not a relative path inside the dataset"):
+        SampleEntry(id="a", subject="s", garments={}, split="train", file=file, seed=0)
 
 
 def test_grading_and_plans() -> None:

@@ -26,16 +26,19 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import zipfile
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sizer._atomic import replacing
+
+logger = logging.getLogger(__name__)
 
 __all__ = [
     "FORMAT",
@@ -44,6 +47,7 @@ __all__ = [
     "Manifest",
     "SampleEntry",
     "Timings",
+    "open_sample",
     "read_manifest",
     "read_sample",
     "read_timings",
@@ -76,6 +80,13 @@ class SampleEntry:
                 raise ValueError(f"sample {self.id}: size {size!r} of {name} is not one of {SIZES}")
         if self.split not in SPLITS:
             raise ValueError(f"sample {self.id}: split {self.split!r} is not one of {SPLITS}")
+        # The manifest names files inside the dataset only: an absolute path
+        # or `..` would read (or, when generating, write) anywhere.
+        parts = PurePosixPath(self.file).parts
+        if not parts or self.file.startswith(("/", "\\")) or ".." in parts or ":" in self.file:
+            raise ValueError(
+                f"sample {self.id}: file {self.file!r} is not a relative path inside the dataset"
+            )
 
 
 @dataclass(frozen=True)
@@ -151,11 +162,24 @@ def read_sample(
         raise ValueError(f"{path}: sample file missing (listed in the manifest)")
     if verify and entry.sha256 and sha256(path) != entry.sha256:
         raise ValueError(f"{path}: checksum mismatch (corrupt or truncated sample file)")
+    return open_sample(path)
+
+
+# What reading a damaged .npz raises: a torn zip, a bad CRC, a torn member.
+UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
+
+
+def open_sample(path: str | os.PathLike[str]) -> dict[str, NDArray[Any]]:
+    """Every array of a sample file, read now (ValueError naming the file
+    when it is truncated or damaged)."""
     try:
-        archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as error:
-        raise ValueError(f"{path}: unreadable sample file ({error})") from None
-    return dict(archive.items())
+        # Our own handle: np.load leaves its file open when the zip is torn.
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
+            return dict(archive.items())
+    except UNREADABLE as error:
+        raise ValueError(
+            f"{path}: unreadable sample file ({type(error).__name__}: {error})"
+        ) from None
 
 
 def write_manifest(
@@ -225,14 +249,24 @@ def read_timings(root: str | os.PathLike[str]) -> Timings:
     path = Path(root) / "timings.jsonl"
     seconds: dict[str, float] = {}
     failed: dict[str, str] = {}
-    if path.is_file():
-        for line in path.read_text().splitlines():
-            if not line.strip():
-                continue
+    if not path.is_file():
+        return Timings(seconds, failed)
+    lines = path.read_text(errors="replace").splitlines()
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
             record = json.loads(line)
-            seconds[record["id"]] = float(record["seconds"])
-            if "failed" in record:
-                failed[record["id"]] = str(record["failed"])
-            else:
-                failed.pop(record["id"], None)
+            sample, wall = str(record["id"]), float(record["seconds"])
+        except (json.JSONDecodeError, TypeError, KeyError, ValueError) as error:
+            if number == len(lines):
+                # A writer killed mid-line: that sample is simply remade.
+                logger.warning("%s:%d: ignoring a torn last line", path, number)
+                continue
+            raise ValueError(f"{path}:{number}: not a timing record ({error})") from None
+        seconds[sample] = wall
+        if "failed" in record:
+            failed[sample] = str(record["failed"])
+        else:
+            failed.pop(sample, None)
     return Timings(seconds, failed)

@@ -17,10 +17,13 @@ measurements pick from the size table (`chart_size`).
 
 from __future__ import annotations
 
+import ctypes
 import json
 import logging
 import multiprocessing
 import os
+import signal
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
@@ -34,6 +37,7 @@ from sizer.data.store import (
     SIZES,
     Manifest,
     SampleEntry,
+    open_sample,
     read_manifest,
     read_timings,
     write_manifest,
@@ -237,21 +241,34 @@ def _measure_subjects(body: Any, betas: np.ndarray) -> list[Any]:
 
 
 def _is_complete(path: Path) -> bool:
-    """A sample file that exists and opens (atomic writes make half files
-    impossible, but a file from an older, killed generator might not)."""
+    """A sample file that exists and reads whole (atomic writes make half
+    files impossible, but a disk or a copy can damage one; it is remade)."""
     if not path.is_file():
         return False
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            return "registration" in archive.files and "meta" in archive.files
-    except (OSError, ValueError, EOFError):
+        arrays = open_sample(path)  # every member, so a bad CRC counts too
+    except ValueError:
         return False
+    return "registration" in arrays and "meta" in arrays
 
 
 _WORKER: dict[str, Any] = {}
 
 
-def _start_worker() -> None:
+def _die_with(parent: int) -> None:
+    """End this worker when the generator that started it dies, however it
+    dies (a SIGKILL runs no cleanup, and an orphan would drape on for
+    hours): Linux sends the signal asked for here; elsewhere the workers
+    end when the pool's pipe closes."""
+    if sys.platform.startswith("linux"):
+        set_parent_death_signal = 1  # PR_SET_PDEATHSIG
+        ctypes.CDLL(None, use_errno=True).prctl(set_parent_death_signal, signal.SIGKILL)
+    if os.getppid() != parent:  # it died before the request was made
+        os._exit(1)
+
+
+def _start_worker(parent: int) -> None:
+    _die_with(parent)
     # One core per worker: the simulator is single-threaded on the CPU and
     # the workers are the parallelism.
     os.environ["RAYON_NUM_THREADS"] = "1"
@@ -382,7 +399,7 @@ def synthesize(
         # sample is the same bytes whatever the worker count (threaded float
         # sums differ in the last bit, and the simulation amplifies that).
         context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, initializer=_start_worker) as pool:
+        with context.Pool(workers, initializer=_start_worker, initargs=(os.getpid(),)) as pool:
             _log_timings(root, _progress(pool.imap_unordered(_make, todo), len(todo)))
     from sizer.garments.template import body_fingerprint
 
