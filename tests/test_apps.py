@@ -263,12 +263,19 @@ def test_recommend_command(
     [
         (["resize", "{shirt}", "--class", "t-shirt", "--to", "XXL", "-o", "{out}"], "'XXL'"),
         (["resize", "{shirt}", "--class", "sweater", "--to", "L", "-o", "{out}"], "'sweater'"),
-        (["parse", "{shirt}", "-o", "{out}", "--classes", "t-shirt"], "vertices but the body"),
+        # A mesh of another topology is registered first: a lone shirt is no person.
+        (
+            ["parse", "{shirt}", "-o", "{out}", "--classes", "t-shirt"],
+            "does not look like a person",
+        ),
         (["resize", "{clothed}", "--class", "t-shirt", "--to", "L", "-o", "{out}"], "template"),
         (["parse", "{missing}", "-o", "{out}", "--classes", "t-shirt"], "no such file"),
         (["parse", "{broken}", "-o", "{out}", "--classes", "t-shirt"], "broken.obj"),
         (["parse", "{clothed}", "-o", "{out}"], "--classes"),
         (["recommend", "--class", "t-shirt", "--betas", *["0"] * 30], "betas"),
+        (["recommend", "--class", "t-shirt", "--betas", "1e30"], "finite values within ±10"),
+        (["recommend", "--class", "t-shirt", "--params", "{scalar}"], "expected a list"),
+        (["recommend", "--class", "t-shirt", "--params", "{posed}"], "expected pose"),
     ],
 )
 def test_bad_input_is_one_line(
@@ -293,8 +300,14 @@ def test_bad_input_is_one_line(
         "out": tmp_path / "out",
     }
     files["broken"].write_text("v 1 2\nf 1 2 3\n")
+    zero_pose = np.zeros((len(model.joint_names), 3)).tolist()
+    for name, betas, pose in [("scalar", 0.5, zero_pose), ("posed", [0.5], [[0.0, 0.0]])]:
+        files[name] = tmp_path / f"{name}.json"
+        files[name].write_text(json.dumps({"betas": betas, "pose": pose, "trans": [0, 0, 0]}))
     assert main([arg.format(**files) for arg in args]) == 2
-    error = capsys.readouterr().err
+    # Progress bars (registration) redraw with carriage returns; the error
+    # itself is one line.
+    error = capsys.readouterr().err.split("\r")[-1]
     assert len(error.strip().splitlines()) == 1, error
     assert message in error
     assert "Traceback" not in error

@@ -64,6 +64,19 @@ def test_missing_mesh_exits_non_zero(tmp_path: Path) -> None:
     assert "no such file" in result.stderr
 
 
+def test_bad_numbers_are_usage_errors(tmp_path: Path) -> None:
+    for args, message in [
+        (["showcase", "--repeats", "0"], "--repeats: expected an integer >= 1, got 0"),
+        (["showcase", "--queries", "many"], "--queries: expected an integer, got 'many'"),
+        (["recommend", "--class", "t-shirt", "--betas", "nan"], "expected a finite number"),
+        (["data", "synth", "--preset", "tiny", "--workers", "-1"], "expected an integer >= 1"),
+    ]:
+        result = run(*args, "--out", str(tmp_path)) if args[0] == "showcase" else run(*args)
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr
+        assert "Traceback" not in result.stderr
+
+
 def test_help_lists_the_commands() -> None:
     result = run("--help")
     assert result.returncode == 0

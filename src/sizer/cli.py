@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from sizer import __version__
+from sizer._argtypes import integer
 from sizer.apps.cli import add_commands
 
 __all__ = ["main"]
@@ -167,8 +168,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     showcase.add_argument("--mesh", type=Path, help="an .obj or .ply to use instead")
     showcase.add_argument("--out", type=Path, default=Path("demo_output"), help="output directory")
-    showcase.add_argument("--queries", type=int, default=7000, help="query points (default 7000)")
-    showcase.add_argument("--repeats", type=int, default=5, help="timing repeats (default 5)")
+    showcase.add_argument(
+        "--queries", type=integer(1), default=7000, help="query points (default 7000)"
+    )
+    showcase.add_argument(
+        "--repeats", type=integer(1), default=5, help="timing repeats (default 5)"
+    )
     showcase.set_defaults(run=_showcase)
 
     data = commands.add_parser("data", help="datasets", description="Make and inspect datasets.")
@@ -183,8 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     synth.add_argument("--preset", default="tiny", help="tiny (minutes) or full (hours)")
     synth.add_argument("--out", type=Path, required=True, help="dataset directory")
-    synth.add_argument("--seed", type=int, default=0)
-    synth.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    synth.add_argument("--seed", type=integer(0), default=0)
+    synth.add_argument("--workers", type=integer(1), default=1, help="worker processes (default 1)")
     synth.add_argument(
         "--shard", type=_shard, default=(0, 1), help="make shard i of n (default 0/1)"
     )

@@ -15,7 +15,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from sizer import _core, geometry, io
+from sizer import _arrays, _core, geometry, io
 
 __all__ = ["ShowcaseStep", "run_showcase"]
 
@@ -53,6 +53,8 @@ def run_showcase(
         queries: number of query points near the surface.
         repeats: timing repeats per step (the best is reported).
     """
+    queries = _arrays.count(queries, "queries", minimum=1)
+    repeats = _arrays.count(repeats, "repeats", minimum=1)
     out.mkdir(parents=True, exist_ok=True)
     steps: list[ShowcaseStep] = []
     if mesh_path is None:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from sizer._argtypes import finite_float, integer
 from sizer.apps.demo import DEMO_OUTFIT
 from sizer.data import SIZES
 
@@ -54,9 +55,20 @@ def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any
             values = json.loads(args.params.read_text())
             betas, pose = values["betas"], np.asarray(values["pose"], dtype=np.float64)
             trans = np.asarray(values["trans"], dtype=np.float64)
-        except (json.JSONDecodeError, KeyError, TypeError) as error:
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
             raise ValueError(f"{args.params}: not a parse.json ({error})") from None
-        return check_betas(betas, body), pose, trans
+        joints = len(body.joint_names)
+        if pose.shape != (joints, 3) or trans.shape != (3,):
+            raise ValueError(
+                f"{args.params}: expected pose ({joints}, 3) and trans (3,), "
+                f"got {pose.shape} and {trans.shape}"
+            )
+        if not (np.all(np.isfinite(pose)) and np.all(np.abs(trans) < 1e3)):
+            raise ValueError(f"{args.params}: non-finite pose or a translation past 1 km")
+        try:
+            return check_betas(betas, body), pose, trans
+        except ValueError as error:
+            raise ValueError(f"{args.params}: {error}") from None
     return check_betas(args.betas or [0.0], body), None, None
 
 
@@ -367,7 +379,7 @@ def add_commands(commands: Any) -> None:
         "and summary.md (errors against the draped sizes) to OUT.",
     )
     demo.add_argument("--out", type=Path, default=Path("demo_output"), help="output directory")
-    demo.add_argument("--seed", type=int, default=7, help="the subject's shape seed")
+    demo.add_argument("--seed", type=integer(0), default=7, help="the subject's shape seed")
     demo.add_argument(
         "--garments",
         nargs=2,
@@ -381,7 +393,11 @@ def add_commands(commands: Any) -> None:
 def _body_options(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
-        "--betas", nargs="+", type=float, metavar="B", help="shape coefficients (default: mean)"
+        "--betas",
+        nargs="+",
+        type=finite_float,
+        metavar="B",
+        help="shape coefficients (default: mean)",
     )
     source.add_argument(
         "--params", type=Path, help="parse.json from `sizer parse` (betas, pose, trans)"

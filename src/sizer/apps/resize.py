@@ -35,14 +35,28 @@ def check_size(label: str, name: str = "size") -> int:
     return SIZES.index(label)
 
 
+# β are in standard deviations of the body model's shape space: the data
+# are drawn within about ±3 and the networks know nothing beyond; past 10
+# the surface is no longer a human body (1e30 gave vertices at 1e27 m).
+BETA_LIMIT = 10.0
+
+
 def check_betas(betas: Any, body: BodyModel) -> NDArray[np.float64]:
-    """Shape coefficients as (S,) float64: fewer than the body model's are
-    padded with zeros, more are an error."""
-    array = np.atleast_1d(np.asarray(betas, dtype=np.float64))
+    """Shape coefficients as (S,) float64: a list of at most the body
+    model's count of finite numbers within ±BETA_LIMIT, padded with zeros."""
+    try:
+        array = np.asarray(betas, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"betas: expected a list of numbers, got {betas!r}") from None
     if array.ndim != 1 or len(array) > body.num_betas:
         raise ValueError(
-            f"betas: expected at most {body.num_betas} numbers for body model "
+            f"betas: expected a list of at most {body.num_betas} numbers for body model "
             f"{body.data.name!r}, got shape {array.shape}"
+        )
+    if not np.all(np.abs(array) <= BETA_LIMIT):  # NaN fails too
+        raise ValueError(
+            f"betas: expected finite values within ±{BETA_LIMIT:g} (standard deviations "
+            f"of the shape space), got {array.tolist()}"
         )
     return np.concatenate([array, np.zeros(body.num_betas - len(array))])
 

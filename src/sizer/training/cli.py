@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
+from sizer._argtypes import finite_float, integer
 from sizer.training.config import load_config
 from sizer.training.loop import train
 
@@ -46,7 +47,7 @@ def _parser(task: str) -> argparse.ArgumentParser:
     )
     parser.add_argument("--data", type=Path, required=True, help="dataset directory")
     parser.add_argument("--out", type=Path, required=True, help="run directory")
-    parser.add_argument("--epochs", type=int, help="epochs (default: the preset's)")
+    parser.add_argument("--epochs", type=integer(1), help="epochs (default: the preset's)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--preset", default=task, help="a shipped preset")
     source.add_argument("--config", type=Path, help="a TOML config file instead")
@@ -55,12 +56,12 @@ def _parser(task: str) -> argparse.ArgumentParser:
             "--garment-class", required=True, help="garment class (ParserNet: or 'body')"
         )
     parser.add_argument("--resume", action="store_true", help="continue OUT/checkpoint.pt")
-    parser.add_argument("--batch-size", type=int)
-    parser.add_argument("--lr", type=float)
+    parser.add_argument("--batch-size", type=integer(1))
+    parser.add_argument("--lr", type=finite_float)
     parser.add_argument("--lr-schedule", choices=("constant", "cosine"))
-    parser.add_argument("--seed", type=int)
+    parser.add_argument("--seed", type=integer(0))
     parser.add_argument("--device", choices=("auto", "cpu", "cuda"))
-    parser.add_argument("--max-samples", type=int, help="use the first N training samples")
+    parser.add_argument("--max-samples", type=integer(1), help="use the first N training samples")
     if task == "parser":
         parser.add_argument(
             "--regressors",
