@@ -12,7 +12,7 @@ export VIRTUAL_ENV := $(abspath $(VENV))
 export PYO3_PYTHON := $(abspath $(PY))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: all demo test build lint format bench bench-rust clean
+.PHONY: all demo test build lint format bench bench-rust fuzz clean
 
 all: test
 
@@ -62,6 +62,12 @@ bench: build
 
 bench-rust:
 	cargo bench --bench kernels
+
+# The long fuzz run of the mesh readers (docs/errors.md); `make test` runs a
+# short one of each.
+fuzz: build
+	cargo run --release --example fuzz_readers -- --cases 5000000
+	SIZER_FUZZ_CASES=50000 $(PY) -m pytest -q tests/test_fuzz_io.py
 
 clean:
 	cargo clean

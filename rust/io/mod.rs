@@ -4,6 +4,8 @@
 //! registration's per-vertex correspondence is the point of most files this
 //! package reads. (tobj and most loaders renumber vertices by first use.)
 
+#[doc(hidden)]
+pub mod fuzz;
 mod obj;
 mod ply;
 

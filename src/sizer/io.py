@@ -70,6 +70,16 @@ class Mesh:
         return len(self.faces)
 
 
+def _path(path: Any) -> str:
+    try:
+        text = os.fspath(path)
+    except TypeError:
+        raise ValueError(f"path: expected a str or os.PathLike, got {path!r}") from None
+    if not isinstance(text, str):
+        raise ValueError(f"path: expected a text path, got {path!r}")
+    return text
+
+
 def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     """Load an `.obj` or `.ply` file.
 
@@ -78,7 +88,7 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
         ValueError: the file is malformed (the message names the file and line)
             or its suffix is neither `.obj` nor `.ply`.
     """
-    vertices, faces, normals, uvs, uv_faces = _core.load_mesh(os.fspath(path))
+    vertices, faces, normals, uvs, uv_faces = _core.load_mesh(_path(path))
     return Mesh(vertices, faces, normals, uvs, uv_faces)
 
 
@@ -108,10 +118,10 @@ def save_mesh(
     uvs, uv_faces = mesh.uvs, mesh.uv_faces
     if (
         uvs is not None
-        and os.fspath(path).lower().endswith(".ply")
+        and _path(path).lower().endswith(".ply")
         and uv_faces is not None
         and not (len(uvs) == mesh.num_vertices and np.array_equal(uv_faces, mesh.faces))
     ):
         logger.warning("%s: PLY has no per-corner texture coordinates; UVs not written", path)
         uvs, uv_faces = None, None
-    _core.save_mesh(os.fspath(path), mesh.vertices, mesh.faces, mesh.normals, uvs, uv_faces, binary)
+    _core.save_mesh(_path(path), mesh.vertices, mesh.faces, mesh.normals, uvs, uv_faces, binary)

@@ -18,6 +18,7 @@ __all__ = ["a_err", "mean_gap", "penetration_rate", "v_err"]
 
 def _batch(values: Any, name: str) -> tuple[NDArray[np.float32], bool]:
     array = _arrays.points(values, name)
+    _arrays.require_nonempty(array, name)
     return (array[None], True) if array.ndim == 2 else (array, False)
 
 

@@ -85,13 +85,20 @@ pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshData> {
             .collect()
     });
     let vertex_normals = per_vertex_normals(&vertices, &normals, &corners, normal_wanted);
-    Ok(MeshData {
+    let mesh = MeshData {
         vertices,
         faces,
         normals: vertex_normals,
         uvs: uv_faces.is_some().then_some(uvs),
         uv_faces,
-    })
+    };
+    // What a writer and the Python Mesh rely on, with the file's name.
+    mesh.validate().map_err(|error| Error::Parse {
+        path: name.to_string(),
+        line: 0,
+        message: error.to_string(),
+    })?;
+    Ok(mesh)
 }
 
 /// A copy with every lone CR (classic Mac line endings) turned into LF, or

@@ -185,6 +185,13 @@ fn parse_header(bytes: &[u8], name: &str) -> Result<Header> {
                 let count = count
                     .parse()
                     .map_err(|_| parse_error(name, line, format!("bad element count {count:?}")))?;
+                if elements.iter().any(|e| e.name == *element) {
+                    return Err(parse_error(
+                        name,
+                        line,
+                        format!("a second {element:?} element"),
+                    ));
+                }
                 elements.push(Element {
                     name: element.to_string(),
                     count,
@@ -337,6 +344,15 @@ mod tests {
                     property float z\nend_header\n0 zero 0\n";
         let error = parse_ply(text.as_bytes(), "b.ply").unwrap_err().to_string();
         assert!(error.starts_with("b.ply:8:"), "{error}");
+        let twice = format!(
+            "ply\nformat ascii 1.0\nelement vertex 1\n{XYZ}property float nx\n\
+             property float ny\nproperty float nz\nelement vertex 1\n{XYZ}end_header\n\
+             0 0 0 0 0 1\n1 1 1\n"
+        );
+        let error = parse_ply(twice.as_bytes(), "d.ply")
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("a second \"vertex\" element"), "{error}");
         let big_endian = "ply\nformat binary_big_endian 1.0\nend_header\n";
         assert!(parse_ply(big_endian.as_bytes(), "e.ply").is_err());
     }

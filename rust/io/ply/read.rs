@@ -181,6 +181,9 @@ pub fn parse_ply(bytes: &[u8], name: &str) -> Result<MeshData> {
         mesh.uv_faces = Some(mesh.faces.clone());
         mesh.uvs = Some(uvs);
     }
+    // What a writer and the Python Mesh rely on, with the file's name.
+    mesh.validate()
+        .map_err(|error| parse_error(name, 0, error.to_string()))?;
     Ok(mesh)
 }
 

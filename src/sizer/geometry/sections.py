@@ -65,9 +65,7 @@ def plane_basis(normal: Any) -> NDArray[np.float64]:
 def hull_perimeter(points: Any) -> float:
     """Perimeter of the convex hull of 2-D points (N, 2); 0 for fewer than
     two distinct points (Andrew's monotone chain)."""
-    planar = np.asarray(points, dtype=np.float64)
-    if planar.ndim != 2 or planar.shape[1] != 2:
-        raise ValueError(f"points: expected shape (N, 2), got {planar.shape}")
+    planar = _arrays.float_array(points, "points", (None, 2), dtype=np.float64)
     if not np.isfinite(planar).all():
         raise ValueError("points: contains NaN or infinite values")
     unique = np.unique(planar, axis=0)  # sorted by x, then y
@@ -99,12 +97,8 @@ def girth(
 
 
 def _plane(point: Any, normal: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    origin = np.asarray(point, dtype=np.float64)
-    direction = np.asarray(normal, dtype=np.float64)
-    if origin.shape != (3,) or direction.shape != (3,):
-        raise ValueError(
-            f"point and normal: expected shape (3,) each, got {origin.shape} and {direction.shape}"
-        )
+    origin = _arrays.float_array(point, "point and normal: point", (3,), dtype=np.float64)
+    direction = _arrays.float_array(normal, "point and normal: normal", (3,), dtype=np.float64)
     length = float(np.linalg.norm(direction))
     if not (np.isfinite(origin).all() and np.isfinite(length) and length > 0):
         raise ValueError("point and normal: expected finite values and a non-zero normal")
