@@ -20,7 +20,6 @@ from __future__ import annotations
 import ctypes
 import json
 import logging
-import multiprocessing
 import os
 import signal
 import sys
@@ -47,6 +46,7 @@ from sizer.data.synth.drape import FAST, DrapeSettings
 from sizer.data.synth.outfit import Outfit, dress
 from sizer.data.synth.sewing import SEWING, SewingSettings, SimulationFailedError
 from sizer.data.synth.sewn import dress_sewn
+from sizer.data.synth.workers import imap_unordered
 from sizer.garments import GARMENT_CLASSES, spec
 from sizer.patterns.sizes import chart_size
 
@@ -398,9 +398,8 @@ def synthesize(
         # Always in fresh worker processes with one thread each, so that a
         # sample is the same bytes whatever the worker count (threaded float
         # sums differ in the last bit, and the simulation amplifies that).
-        context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, initializer=_start_worker, initargs=(os.getpid(),)) as pool:
-            _log_timings(root, _progress(pool.imap_unordered(_make, todo), len(todo)))
+        made = imap_unordered(_make, todo, workers, _start_worker)
+        _log_timings(root, _progress(made, len(todo)))
     from sizer.garments.template import body_fingerprint
 
     generator = {
