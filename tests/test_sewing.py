@@ -80,7 +80,6 @@ def cuda_device() -> bool:
         return False
 
 
-@pytest.mark.skipif(not cuda_device(), reason="needs a CUDA device for warp")
 class _Buffer:
     """What the simulation reads and writes of a warp array."""
 
@@ -152,6 +151,7 @@ def test_a_blow_up_or_overrun_elsewhere_is_a_failure() -> None:
         _Watch(0.0).checked(_BlowingUpScene(4, blows_up=0), 0.01, "closing", 1)
 
 
+@pytest.mark.skipif(not cuda_device(), reason="needs a CUDA device for warp")
 def test_the_drape_runs_on_cuda_like_on_the_cpu() -> None:
     import torch
 
