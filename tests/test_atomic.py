@@ -46,11 +46,12 @@ def test_only_the_leftovers_of_gone_writers_are_removed(tmp_path: Path) -> None:
     alive = tmp_path / f".b.npz.{host}.{os.getpid()}.7.tmp"
     elsewhere = tmp_path / ".c.npz.otherhost.1.7.tmp"
     forgotten = tmp_path / ".d.npz.otherhost.1.7.tmp"
-    for path in (dead, alive, elsewhere, forgotten):
+    legacy = tmp_path / ".e.npz.12345.tmp"  # how sizer 0.1 named them
+    for path in (dead, alive, elsewhere, forgotten, legacy):
         path.write_bytes(b"")
     an_hour_ago = time.time() - 3700
     os.utime(forgotten, (an_hour_ago, an_hour_ago))
-    assert sorted(remove_stale(tmp_path)) == sorted([dead, forgotten])
+    assert sorted(remove_stale(tmp_path)) == sorted([dead, forgotten, legacy])
     assert alive.exists()
     assert elsewhere.exists()
     assert remove_stale(tmp_path / "missing") == []

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import socket
 import threading
 import time
@@ -22,6 +23,10 @@ __all__ = ["remove_stale", "replacing", "temporary_name"]
 # A write of any file this package makes takes seconds; a temporary this old
 # belongs to a writer that is gone, whatever machine it ran on.
 _STALE_SECONDS = 3600.0
+
+
+# What `temporary_name` makes: .<name>.<host>.<pid>.<thread>.tmp
+_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.(?P<host>[^.]+)\.(?P<pid>\d+)\.(?P<thread>\d+)\.tmp$")
 
 
 def _host() -> str:
@@ -59,26 +64,22 @@ def _alive(pid: int) -> bool:
 
 def remove_stale(directory: str | os.PathLike[str]) -> list[Path]:
     """Remove the temporaries in `directory` left by writers that are gone:
-    a process of this host that no longer runs, or any writer silent for an
-    hour. Returns what was removed."""
+    a process of this host that no longer runs, any writer silent for an
+    hour, and temporaries named as older versions of sizer named them (by
+    pid alone). Returns what was removed."""
     folder = Path(directory)
     if not folder.is_dir():
         return []
     removed = []
     host, now = _host(), time.time()
     for candidate in folder.glob(".*.tmp"):
-        parts = candidate.name.rsplit(".", 4)  # [".name", host, pid, thread, "tmp"]
-        mine_and_dead = (
-            len(parts) == 5
-            and parts[1] == host
-            and parts[2].isdigit()
-            and not _alive(int(parts[2]))
-        )
+        match = _TEMPORARY.match(candidate.name)
+        gone = match is None or (match["host"] == host and not _alive(int(match["pid"])))
         try:
             old = now - candidate.stat().st_mtime > _STALE_SECONDS
         except FileNotFoundError:
             continue
-        if mine_and_dead or old:
+        if gone or old:
             with contextlib.suppress(FileNotFoundError):
                 candidate.unlink()
             removed.append(candidate)
