@@ -313,6 +313,19 @@ def test_a_crafted_array_shape_is_refused_before_allocating(tmp_path: Path) -> N
         body.load(tmp_path / "big.pkl")
 
 
+def test_an_object_array_of_any_shape_is_refused(tmp_path: Path) -> None:
+    # An empty array rebuilt, then given the state of a 10^9-element
+    # object array: numpy would allocate and fill 8 GB from 80 bytes.
+    crafted = (
+        b"\x80\x02cnumpy.core.multiarray\n_reconstruct\ncnumpy\nndarray\nK\x00\x85U\x01b"
+        b"\x87R(K\x01J\x00\xca\x9a;\x85cnumpy\ndtype\nU\x02O8K\x00K\x01\x87R"
+        b"\x89]tb."
+    )
+    (tmp_path / "objects.pkl").write_bytes(crafted)
+    with pytest.raises(ValueError, match="refusing an array of dtype"):
+        body.load(tmp_path / "objects.pkl")
+
+
 def test_a_refused_pickle_leaves_no_trace_in_the_process(tmp_path: Path) -> None:
     import copyreg
 

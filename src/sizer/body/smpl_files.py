@@ -59,17 +59,36 @@ _BUILTINS = {("copy_reg", "_reconstructor"), ("copyreg", "_reconstructor")}
 # Protocol-2 pickles written by Python 3 store bytes as _codecs.encode(str).
 
 
+class _NumericArray(np.ndarray):
+    """What a pickled array is rebuilt as: its state must be numbers in a
+    byte string, which numpy checks against the shape before allocating.
+    An object dtype would allocate (and fill) whatever shape the pickle
+    names from a few bytes."""
+
+    def __setstate__(self, state: Any) -> None:
+        try:
+            _, _, dtype, _, data = state
+        except (TypeError, ValueError):
+            raise pickle.UnpicklingError("refusing an array state of another form") from None
+        if not isinstance(dtype, np.dtype) or dtype.hasobject:
+            raise pickle.UnpicklingError(f"refusing an array of dtype {dtype!r}")
+        if not isinstance(data, bytes | bytearray):
+            raise pickle.UnpicklingError("refusing an array whose data is not bytes")
+        super().__setstate__(state)
+
+
 def _reconstruct(subtype: Any, shape: Any, dtype: Any) -> Any:
     """numpy's pickled-array constructor, admitting only the empty array
     numpy's own pickles start from (the data comes after, in `__setstate__`,
-    checked against the shape): a crafted shape cannot allocate gigabytes."""
+    checked against the shape): a crafted shape cannot allocate gigabytes.
+    The array is a `_NumericArray` whatever `subtype` the pickle names."""
     from numpy._core import multiarray
 
     if not (isinstance(subtype, type) and issubclass(subtype, np.ndarray)):
         raise pickle.UnpicklingError(f"refusing to reconstruct {subtype!r}")
     if tuple(np.atleast_1d(np.asarray(shape, dtype=np.int64)).tolist()) != (0,):
         raise pickle.UnpicklingError(f"refusing an array reconstructed at shape {shape!r}")
-    return multiarray._reconstruct(subtype, shape, dtype)
+    return multiarray._reconstruct(_NumericArray, shape, dtype)
 
 
 def _scalar(dtype: Any, *data: Any) -> Any:
