@@ -151,7 +151,7 @@ def write_sample(
 def read_sample(
     root: str | os.PathLike[str], entry: SampleEntry, verify: bool = True
 ) -> dict[str, NDArray[Any]]:
-    """The arrays of one sample (loaded lazily by key from the `.npz`).
+    """The arrays of one sample, read whole from its `.npz` (`open_sample`).
 
     Raises:
         ValueError: the file is missing, truncated or does not match its

@@ -49,7 +49,7 @@ class PointTree:
         number of points."""
         k = _arrays.count(k, "k", minimum=1)
         queries = _arrays.points(queries, "queries", batched=False)
-        return Neighbours(*self._tree.nearest(queries, min(k, self.num_points)))
+        return Neighbours(*self._tree.nearest(queries, k))  # the core caps k
 
 
 def cloud_normals(points: Any, k: int = 12, towards: Any | None = None) -> NDArray[np.float32]:
