@@ -17,7 +17,7 @@ from sizer import body, garments, io
 from sizer.apps import SizeFit, parse_mesh, resize_garment
 from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
 from sizer.cli import main
-from sizer.data import SIZES, SizerDataset
+from sizer.data import SizerDataset
 from sizer.models import ParserNet, SizerNet, pretrained
 from sizer.models.pretrained import (
     export_weights,
@@ -26,6 +26,7 @@ from sizer.models.pretrained import (
     read_pretrained,
     typical_fits,
 )
+from sizer.sizes import SIZES
 from sizer.training import load_model
 
 

@@ -14,6 +14,7 @@ from sizer import data
 from sizer.data import SampleEntry, SizePairs, SizerDataset, write_manifest, write_sample
 from sizer.geometry import uv_sphere
 from sizer.io import save_mesh
+from sizer.sizes import SIZES
 
 V, M_UPPER, M_LOWER = 40, 12, 9
 
@@ -29,7 +30,7 @@ def fake_arrays(rng: np.random.Generator, garments: dict[str, str]) -> dict[str,
     for name, size in garments.items():
         count = M_UPPER if name == "t-shirt" else M_LOWER
         arrays[f"garment/{name}"] = (
-            rng.normal(size=(count, 3)) * (1 + data.SIZES.index(size))
+            rng.normal(size=(count, 3)) * (1 + SIZES.index(size))
         ).astype(np.float32)
     return arrays
 
@@ -147,7 +148,7 @@ def test_bad_dataset_input(tmp_path: Path, dataset_root: Path) -> None:
         SizerDataset(dataset_root, garment_class="jeans")
     with pytest.raises(ValueError, match="size: expected one of"):
         SizerDataset(dataset_root, size="XXL")
-    with pytest.raises(ValueError, match=r"size 'XXL' of t-shirt is not one of"):
+    with pytest.raises(ValueError, match=r"size of t-shirt: expected one of .* got 'XXL'"):
         SampleEntry("a", "s", {"t-shirt": "XXL"}, "train", "a.npz", 0)
     with pytest.raises(ValueError, match=r"missing arrays \['garment/shorts'\]"):
         write_sample(

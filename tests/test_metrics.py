@@ -94,7 +94,7 @@ def test_linear_scaling_recovers_a_scaling(
     np.testing.assert_array_equal(fitted.predict(bodies[3], 1, 1), bodies[3])
     with pytest.raises(ValueError, match=r"no training pairs from L to XL"):
         fitted.predict(bodies[3], "L", "XL")
-    with pytest.raises(ValueError, match="size: expected one of"):
+    with pytest.raises(ValueError, match="size_out: expected one of"):
         fitted.predict(bodies[3], "M", "XXL")
     with pytest.raises(ValueError, match=r"expected \(4767, 3\) for the t-shirt template"):
         fitted.predict(bodies[3][:10], "M", "L")

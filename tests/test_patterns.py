@@ -11,11 +11,11 @@ import pytest
 from numpy.typing import NDArray
 
 from sizer import body
-from sizer.data import SIZES
 from sizer.patterns import Edge, Panel, Pattern, Seam, sew, triangulate_panel
 from sizer.patterns.placement import BodyPlacement, place
 from sizer.patterns.programs import PROGRAMS, pattern
 from sizer.patterns.sizes import SIZE_TABLES
+from sizer.sizes import SIZES
 
 
 def flat(p: Pattern) -> dict:

@@ -19,7 +19,6 @@ import torch
 
 from sizer import body, garments
 from sizer.data import (
-    SIZES,
     SampleEntry,
     SizePairs,
     SizerDataset,
@@ -30,6 +29,7 @@ from sizer.data import (
 )
 from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors, scan_like
 from sizer.geometry import MeshBVH
+from sizer.sizes import SIZES
 
 pytest.importorskip("newton")
 

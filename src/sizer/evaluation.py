@@ -25,9 +25,10 @@ import torch
 from sizer import metrics
 from sizer.baselines import LinearScaling, average_prediction, error_margin
 from sizer.body import BodyModel
-from sizer.data import SIZES, SampleEntry, SizePairs, read_manifest, read_sample
+from sizer.data import SampleEntry, SizePairs, read_manifest, read_sample
 from sizer.garments import GarmentTemplate, template
 from sizer.models import SizerNet
+from sizer.sizes import SIZES
 
 __all__ = [
     "PARSING_METHODS",

@@ -13,7 +13,7 @@ import numpy as np
 
 from sizer._argtypes import finite_float, integer
 from sizer.apps.demo import DEMO_OUTFIT
-from sizer.data import SIZES
+from sizer.sizes import SIZES
 
 __all__ = ["add_commands"]
 

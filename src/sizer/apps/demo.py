@@ -26,8 +26,8 @@ from sizer import io, metrics
 from sizer.apps.parse import default_body, parse_mesh
 from sizer.apps.recommend import recommend
 from sizer.apps.resize import resize_garment
-from sizer.data import SIZES
 from sizer.garments import template
+from sizer.sizes import SIZES
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer
 from sizer.viz import Layer, render, save_heatmap, save_views
 

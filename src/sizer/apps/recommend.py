@@ -29,10 +29,10 @@ from sizer import metrics
 from sizer.apps.parse import default_body
 from sizer.apps.resize import check_betas, check_size, resize_garment, sizer_net_for
 from sizer.body import BodyModel
-from sizer.data import SIZES
 from sizer.garments import garment_frame, template
 from sizer.geometry import signed_distances
 from sizer.models import SizerNet
+from sizer.sizes import SIZES
 
 __all__ = ["FITS", "Recommendation", "SizeFit", "choose_size", "recommend"]
 

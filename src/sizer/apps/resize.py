@@ -14,9 +14,9 @@ from numpy.typing import NDArray
 
 from sizer.apps.parse import ParsedMesh, default_body, parse_mesh
 from sizer.body import BodyModel
-from sizer.data import SIZES
 from sizer.garments import template
 from sizer.models import ParserNet, SizerNet
+from sizer.sizes import SIZES, size_index
 
 __all__ = [
     "ResizedMesh",
@@ -29,10 +29,11 @@ __all__ = [
 
 
 def check_size(label: str, name: str = "size") -> int:
-    """The index of a size label in ("S", "M", "L", "XL"), or a ValueError."""
-    if label not in SIZES:
-        raise ValueError(f"{name}: unknown size {label!r}; expected one of {list(SIZES)}")
-    return SIZES.index(label)
+    """The index of a size label in ("S", "M", "L", "XL"), or a ValueError:
+    the applications take labels only, never indices."""
+    if not isinstance(label, str):
+        raise ValueError(f"{name}: expected a size label {list(SIZES)}, got {label!r}")
+    return size_index(label, name)
 
 
 # β are in standard deviations of the body model's shape space: the data

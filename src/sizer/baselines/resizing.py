@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sizer.data.store import SIZES
 from sizer.garments import GarmentTemplate
+from sizer.sizes import SIZES, size_index
 
 __all__ = ["LinearScaling", "average_prediction", "error_margin"]
 
@@ -22,16 +22,6 @@ def _garments(values: Any, name: str) -> NDArray[np.float64]:
     if array.ndim < 2 or array.shape[-1] != 3:
         raise ValueError(f"{name}: expected (..., m, 3), got {array.shape}")
     return array
-
-
-def _size(label: int | str) -> int:
-    if isinstance(label, str):
-        if label not in SIZES:
-            raise ValueError(f"size: expected one of {SIZES}, got {label!r}")
-        return SIZES.index(label)
-    if not 0 <= int(label) < len(SIZES):
-        raise ValueError(f"size: expected an index into {SIZES}, got {label}")
-    return int(label)
 
 
 def error_margin(garment_in: Any) -> NDArray[np.float64]:
@@ -85,7 +75,7 @@ class LinearScaling:
         for garment_in, garment_out, size_in, size_out in pairs:
             source = _garments(garment_in, "garment_in")
             target = _garments(garment_out, "garment_out")
-            key = (_size(size_in), _size(size_out))
+            key = (size_index(size_in, "size_in"), size_index(size_out, "size_out"))
             collected[key].append(cls._spread(target) / np.maximum(cls._spread(source), 1e-12))
         if not collected:
             raise ValueError("LinearScaling.fit: no training pairs")
@@ -102,7 +92,7 @@ class LinearScaling:
                 f"garment_in: expected ({self.template.num_vertices}, 3) for the "
                 f"{self.template.name} template, got {source.shape}"
             )
-        key = (_size(size_in), _size(size_out))
+        key = (size_index(size_in, "size_in"), size_index(size_out, "size_out"))
         if key[0] == key[1]:
             return source.copy()
         if key not in self.ratios:

@@ -13,7 +13,6 @@ from sizer.data.sizer_files import (
     load_size_pairs,
 )
 from sizer.data.store import (
-    SIZES,
     Manifest,
     SampleEntry,
     read_manifest,
@@ -24,7 +23,6 @@ from sizer.data.store import (
 from sizer.data.synth import synthesize
 
 __all__ = [
-    "SIZES",
     "DataCard",
     "Manifest",
     "ParserArrays",

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sizer.data.store import SIZES, read_manifest, read_sample, read_timings
+from sizer.data.store import read_manifest, read_sample, read_timings
+from sizer.sizes import SIZES
 
 __all__ = ["DataCard", "data_card"]
 

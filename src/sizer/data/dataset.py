@@ -11,8 +11,9 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from sizer.data.store import SIZES, SPLITS, Manifest, SampleEntry, read_manifest, read_sample
+from sizer.data.store import SPLITS, Manifest, SampleEntry, read_manifest, read_sample
 from sizer.garments import GARMENT_CLASSES
+from sizer.sizes import SIZES, size_index
 
 __all__ = ["SizePairs", "SizerDataset"]
 
@@ -24,8 +25,8 @@ def _check_filters(split: str | None, garment_class: str | None, size: str | Non
         raise ValueError(
             f"garment_class: expected one of {list(GARMENT_CLASSES)}, got {garment_class!r}"
         )
-    if size is not None and size not in SIZES:
-        raise ValueError(f"size: expected one of {SIZES}, got {size!r}")
+    if size is not None:
+        size_index(size)
 
 
 class _Samples:

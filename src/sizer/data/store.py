@@ -37,12 +37,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sizer._atomic import replacing
+from sizer.sizes import size_index
 
 logger = logging.getLogger(__name__)
 
 __all__ = [
     "FORMAT",
-    "SIZES",
     "VERSION",
     "Manifest",
     "SampleEntry",
@@ -58,7 +58,6 @@ __all__ = [
 
 FORMAT = "sizer-dataset"
 VERSION = 1
-SIZES = ("S", "M", "L", "XL")
 SPLITS = ("train", "test")
 
 
@@ -76,8 +75,11 @@ class SampleEntry:
 
     def __post_init__(self) -> None:
         for name, size in self.garments.items():
-            if size not in SIZES:
-                raise ValueError(f"sample {self.id}: size {size!r} of {name} is not one of {SIZES}")
+            if not isinstance(size, str):  # the manifest holds labels, not indices
+                raise ValueError(
+                    f"sample {self.id}: size of {name}: expected a label, got {size!r}"
+                )
+            size_index(size, f"sample {self.id}: size of {name}")
         if self.split not in SPLITS:
             raise ValueError(f"sample {self.id}: split {self.split!r} is not one of {SPLITS}")
         # The manifest names files inside the dataset only: an absolute path

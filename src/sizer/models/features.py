@@ -10,7 +10,7 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
-from sizer.data.store import SIZES
+from sizer.sizes import SIZES
 
 __all__ = ["farthest_points", "size_one_hot", "vertex_normals", "zero_linear"]
 

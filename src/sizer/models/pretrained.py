@@ -228,8 +228,9 @@ def typical_fits(
     "mean_gap_mm" (4,), each size's mean garment-to-body gap (NaN where
     none)."""
     from sizer import metrics
-    from sizer.data import SIZES, SizerDataset
+    from sizer.data import SizerDataset
     from sizer.garments import garment_frame, template
+    from sizer.sizes import SIZES
 
     tpl = template(garment_class, body)
     samples = SizerDataset(data, split="train", garment_class=garment_class)

@@ -57,7 +57,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from sizer.data.store import SIZES
+from sizer.sizes import SIZES, size_steps
 
 __all__ = ["SIZE_TABLES", "SizeTable", "chart_size", "garment_measurements"]
 
@@ -79,9 +79,7 @@ class SizeTable:
 
     def at(self, size: str) -> dict[str, float]:
         """The measurements of `size`, in metres."""
-        if size not in SIZES:
-            raise ValueError(f"size: expected one of {SIZES}, got {size!r}")
-        steps = SIZES.index(size) - SIZES.index("M")
+        steps = size_steps(size)
         return {
             name: (value + steps * self.grade.get(name, 0.0)) / 100.0
             for name, value in self.base.items()

@@ -33,7 +33,6 @@ import numpy as np
 
 from sizer._atomic import remove_stale
 from sizer.data.store import (
-    SIZES,
     Manifest,
     SampleEntry,
     open_sample,
@@ -49,6 +48,7 @@ from sizer.data.synth.sewn import dress_sewn
 from sizer.data.synth.workers import imap_unordered
 from sizer.garments import GARMENT_CLASSES, spec
 from sizer.patterns.sizes import chart_size
+from sizer.sizes import SIZES
 
 __all__ = ["GENERATOR_VERSION", "PRESETS", "Preset", "plan", "synthesize"]
 

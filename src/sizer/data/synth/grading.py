@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sizer.data.store import SIZES
+from sizer.sizes import size_steps
 
 __all__ = ["GRADING", "Grade", "scale_factors"]
 
@@ -63,10 +63,8 @@ def scale_factors(
     template measures `girth` round and `length` long (metres)."""
     if garment_class not in GRADING:
         raise ValueError(f"no grading for garment class {garment_class!r}")
-    if size not in SIZES:
-        raise ValueError(f"size: expected one of {SIZES}, got {size!r}")
+    steps = size_steps(size)
     grade = GRADING[garment_class]
-    steps = SIZES.index(size) - SIZES.index("M")
     girth_scale = (girth + grade.ease + steps * grade.girth_step) / girth
     length_scale = (length + steps * grade.length_step) / length
     return girth_scale, length_scale
