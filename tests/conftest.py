@@ -45,9 +45,9 @@ def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) 
     regressors, ParserNets for t-shirt, pants and the body, SizerNets for
     t-shirt and pants. Point SIZER_WEIGHTS at the directory to use them."""
     from sizer import body
-    from sizer.models.pretrained import export_weights, typical_fits
     from sizer.training import load_config, train
-    from sizer.training.cli import preset_path
+    from sizer.training.config import preset_path
+    from sizer.training.export import export_weights, typical_fits
 
     runs = tmp_path_factory.mktemp("smoke_runs")
     out = tmp_path_factory.mktemp("smoke_weights")

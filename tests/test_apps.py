@@ -19,15 +19,10 @@ from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
 from sizer.cli import main
 from sizer.data import SizerDataset
 from sizer.models import ParserNet, SizerNet, pretrained
-from sizer.models.pretrained import (
-    export_weights,
-    load_pretrained,
-    pretrained_classes,
-    read_pretrained,
-    typical_fits,
-)
+from sizer.models.pretrained import load_pretrained, pretrained_classes, read_pretrained
 from sizer.sizes import SIZES
 from sizer.training import load_model
+from sizer.training.export import export_weights, typical_fits
 
 
 @pytest.fixture
@@ -56,7 +51,7 @@ def test_exported_weights_rebuild_the_trained_network(
     tiny_dataset: Path, tmp_path: Path, model: body.BodyModel
 ) -> None:
     from sizer.training import load_config, train
-    from sizer.training.cli import preset_path
+    from sizer.training.config import preset_path
 
     config = load_config(
         preset_path("parser-smoke"),

@@ -29,9 +29,9 @@ def fake_arrays(rng: np.random.Generator, garments: dict[str, str]) -> dict[str,
     }
     for name, size in garments.items():
         count = M_UPPER if name == "t-shirt" else M_LOWER
-        arrays[f"garment/{name}"] = (
-            rng.normal(size=(count, 3)) * (1 + SIZES.index(size))
-        ).astype(np.float32)
+        arrays[f"garment/{name}"] = (rng.normal(size=(count, 3)) * (1 + SIZES.index(size))).astype(
+            np.float32
+        )
     return arrays
 
 

@@ -57,7 +57,7 @@ def test_resizing_table(tiny_dataset: Path) -> None:
 def test_sizer_eval_command(tiny_dataset: Path, tmp_path: Path) -> None:
     from sizer.cli import main
     from sizer.training import load_config, train
-    from sizer.training.cli import preset_path
+    from sizer.training.config import preset_path
 
     run = tmp_path / "runs" / "sizer-t-shirt"
     config = load_config(

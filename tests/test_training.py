@@ -16,9 +16,10 @@ import pytest
 import torch
 
 from sizer._atomic import temporary_name
+from sizer.cli.train import main
 from sizer.data import SampleEntry, write_manifest, write_sample
 from sizer.training import TrainConfig, load_checkpoint, load_config, train
-from sizer.training.cli import main, preset_path
+from sizer.training.config import preset_path
 
 ROOT = Path(__file__).parents[1]
 
@@ -299,8 +300,8 @@ class _RunsACommand:
 
 
 def test_a_crafted_checkpoint_cannot_run_code(tmp_path: Path) -> None:
-    from sizer.models.pretrained import export_weights
     from sizer.training import load_model
+    from sizer.training.export import export_weights
 
     marker = tmp_path / "ran"
     checkpoint = tmp_path / "run" / "checkpoint.pt"

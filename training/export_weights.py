@@ -7,7 +7,7 @@ model card:
 Every RUNS/<name>/checkpoint.pt of the ParserNet (local architecture),
 SizerNet and pose/shape tasks becomes OUT/<task>-<class>.pt (the
 regressors: OUT/poseshape.pt); SizerNet files also get the training split's
-typical fits per size (`sizer.models.pretrained.typical_fits`). Runs of
+typical fits per size (`sizer.training.export.typical_fits`). Runs of
 other architectures (dense, FC: the Table 1 comparison) and runs named by
 `--hold` are listed in the card but not shipped.
 """
@@ -22,8 +22,9 @@ import torch
 
 from sizer import body as body_models
 from sizer.data import SizePairs, SizerDataset
-from sizer.models.pretrained import export_weights, read_pretrained, typical_fits
+from sizer.models.pretrained import read_pretrained
 from sizer.training import load_checkpoint
+from sizer.training.export import export_weights, typical_fits
 
 
 def _parameters(path: Path) -> int:

@@ -3,7 +3,7 @@
 
 import sys
 
-from sizer.training.cli import main
+from sizer.cli.train import main
 
 if __name__ == "__main__":
     sys.exit(main("poseshape"))

@@ -17,38 +17,84 @@ Public API, re-exported here:
   `surface_area`, `face_normals`, `vertex_normals`, `vertex_error`,
   `gather_sum`, `GatherSum`, `mesh_edges`, `geodesic_distances`,
   `geodesic_knn`.
+
+Subpackages and names load on first use (PEP 562): `import sizer` itself
+loads neither torch nor numpy-heavy code, so `sizer --help` is instant and
+a script that only reads meshes never pays for torch.
 """
 
-from sizer import (
-    baselines,
-    body,
-    data,
-    garments,
-    geometry,
-    io,
-    losses,
-    metrics,
-    viewer,
-    viz,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from sizer._core import __version__
-from sizer.geometry import (
-    ClosestPoints,
-    GatherSum,
-    GeodesicNeighbours,
-    MeshBVH,
-    closest_points,
-    face_normals,
-    gather_sum,
-    geodesic_distances,
-    geodesic_knn,
-    mesh_edges,
-    signed_distances,
-    surface_area,
-    vertex_error,
-    vertex_normals,
+
+if TYPE_CHECKING:
+    from sizer import (
+        baselines,
+        body,
+        data,
+        garments,
+        geometry,
+        io,
+        losses,
+        metrics,
+        viewer,
+        viz,
+    )
+    from sizer.geometry import (
+        ClosestPoints,
+        GatherSum,
+        GeodesicNeighbours,
+        MeshBVH,
+        closest_points,
+        face_normals,
+        gather_sum,
+        geodesic_distances,
+        geodesic_knn,
+        mesh_edges,
+        signed_distances,
+        surface_area,
+        vertex_error,
+        vertex_normals,
+    )
+    from sizer.io import Mesh, load_mesh, save_mesh
+
+_SUBPACKAGES = (
+    "baselines",
+    "body",
+    "data",
+    "garments",
+    "geometry",
+    "io",
+    "losses",
+    "metrics",
+    "viewer",
+    "viz",
 )
-from sizer.io import Mesh, load_mesh, save_mesh
+_NAMES = {
+    **{
+        name: "sizer.geometry"
+        for name in (
+            "ClosestPoints",
+            "GatherSum",
+            "GeodesicNeighbours",
+            "MeshBVH",
+            "closest_points",
+            "face_normals",
+            "gather_sum",
+            "geodesic_distances",
+            "geodesic_knn",
+            "mesh_edges",
+            "signed_distances",
+            "surface_area",
+            "vertex_error",
+            "vertex_normals",
+        )
+    },
+    **{name: "sizer.io" for name in ("Mesh", "load_mesh", "save_mesh")},
+}
 
 __all__ = [
     "ClosestPoints",
@@ -80,3 +126,17 @@ __all__ = [
     "viewer",
     "viz",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"sizer.{name}")
+    if name in _NAMES:
+        value = getattr(importlib.import_module(_NAMES[name]), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
+    raise AttributeError(f"module 'sizer' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

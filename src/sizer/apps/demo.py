@@ -23,9 +23,10 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from sizer import io, metrics
-from sizer.apps.parse import default_body, parse_mesh
+from sizer.apps.parse import parse_mesh
 from sizer.apps.recommend import recommend
 from sizer.apps.resize import resize_garment
+from sizer.body import default_body
 from sizer.garments import template
 from sizer.sizes import SIZES
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer

@@ -12,11 +12,11 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from sizer.body import BodyModel
+from sizer.body import BodyModel, default_body
 from sizer.garments import template, visible_skin
 from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
 
-__all__ = ["ParsedMesh", "check_registration", "default_body", "parse_mesh"]
+__all__ = ["ParsedMesh", "check_registration", "parse_mesh"]
 
 
 @dataclass
@@ -38,12 +38,6 @@ class ParsedMesh:
     smooth_body: NDArray[np.float64]
     body: NDArray[np.float64]
     garments: dict[str, NDArray[np.float64]] = field(default_factory=dict)
-
-
-def default_body() -> BodyModel:
-    from sizer import body
-
-    return body.load("default")
 
 
 def check_registration(vertices: Any, body: BodyModel, name: str = "mesh") -> NDArray[np.float32]:

@@ -26,9 +26,8 @@ import torch
 from numpy.typing import NDArray
 
 from sizer import metrics
-from sizer.apps.parse import default_body
 from sizer.apps.resize import check_betas, check_size, resize_garment, sizer_net_for
-from sizer.body import BodyModel
+from sizer.body import BodyModel, default_body
 from sizer.garments import garment_frame, template
 from sizer.geometry import signed_distances
 from sizer.models import SizerNet

@@ -12,8 +12,8 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from sizer.apps.parse import ParsedMesh, default_body, parse_mesh
-from sizer.body import BodyModel
+from sizer.apps.parse import ParsedMesh, parse_mesh
+from sizer.body import BodyModel, default_body
 from sizer.garments import template
 from sizer.models import ParserNet, SizerNet
 from sizer.sizes import SIZES, size_index

@@ -8,6 +8,7 @@ same keys.
 
 from __future__ import annotations
 
+import functools
 import os
 
 from sizer.body.data import REGIONS, SMPL_JOINT_NAMES, BodyModelData, regions_from_weights
@@ -24,6 +25,7 @@ __all__ = [
     "BodyModelData",
     "BodyOutput",
     "Landmarks",
+    "default_body",
     "load",
     "load_default",
     "load_smpl",
@@ -46,3 +48,12 @@ def load(path: str | os.PathLike[str] = "default", dtype: str = "float32") -> Bo
 
     data = load_default() if str(path) == "default" else load_smpl(path)
     return BodyModel(data, dtype=getattr(torch, dtype))
+
+
+@functools.cache
+def default_body() -> BodyModel:
+    """The embedded body model (float32, CPU), built once per process and
+    shared by every caller that is given no body: the applications, the
+    registration and the shipped networks. Shared means read-only: for a
+    copy to move to a GPU or to change, call `load("default")`."""
+    return load("default")

@@ -12,7 +12,13 @@ from torch import nn
 from sizer.body import BodyModel
 from sizer.models.features import farthest_points, zero_linear
 
-__all__ = ["PoseRegressor", "ShapeRegressor", "SmoothBody", "regressed_smooth_body"]
+__all__ = [
+    "PoseRegressor",
+    "PoseShapeNet",
+    "ShapeRegressor",
+    "SmoothBody",
+    "regressed_smooth_body",
+]
 
 INPUT_VERTICES = 1024  # evenly spread body vertices the regressors read
 HIDDEN = 256
@@ -82,6 +88,22 @@ class ShapeRegressor(_Regressor):
     def forward(self, registration: torch.Tensor) -> torch.Tensor:
         out: torch.Tensor = self.layers(self._features(registration)) + self.betas_mean
         return out  # (B, S)
+
+
+class PoseShapeNet(nn.Module):
+    """Both regressors in one module, as they are trained (one optimiser,
+    one DDP wrapper) and shipped (one weights file): registration (B, V, 3)
+    -> (pose (B, J, 3), betas (B, S))."""
+
+    def __init__(
+        self, body: BodyModel, hidden: int = HIDDEN, input_vertices: int = INPUT_VERTICES
+    ) -> None:
+        super().__init__()
+        self.pose = PoseRegressor(body, hidden, input_vertices)
+        self.shape = ShapeRegressor(body, hidden, input_vertices)
+
+    def forward(self, registration: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.pose(registration), self.shape(registration)
 
 
 @dataclass

@@ -1,8 +1,8 @@
 """The weights shipped with the package: `load_pretrained(kind, class)`.
 
 Each file in `sizer/models/weights/` is one trained network, written by
-`export_weights` from a training run's checkpoint: its resolved config, the
-identity it was trained for (task, class, body model, architecture), its
+`sizer.training.export.export_weights` from a training run's checkpoint:
+its resolved config, the identity it was trained for (task, class, body model, architecture), its
 learned parameters only, stored in float16 (the neighbourhoods, cut-out
 weights and template frames are rebuilt from the template, which keeps the
 files small; float16 moves the t-shirt parser's output by 0.002 mm on
@@ -24,16 +24,17 @@ import torch
 from torch import nn
 
 from sizer.body import BodyModel
+from sizer.models.registry import load_network
 from sizer.models.sizer_net import SizerNet
 
 __all__ = [
+    "FORMAT",
     "KINDS",
+    "STORED",
     "Pretrained",
-    "export_weights",
     "load_pretrained",
     "pretrained_classes",
     "read_pretrained",
-    "typical_fits",
 ]
 
 KINDS = ("parser", "sizer", "pose", "shape")
@@ -102,28 +103,11 @@ class Pretrained:
     def build(self, body: BodyModel) -> nn.Module:
         """The network on `body` (which must be the body model it was
         trained on), in eval mode."""
-        from sizer.garments.template import body_fingerprint
-        from sizer.training.config import TrainConfig
-        from sizer.training.tasks import make_task
-
-        trained_on = self.identity["body_model"]
-        if trained_on != body_fingerprint(body):
-            raise ValueError(
-                f"{self.source}: trained on body model {trained_on!r}, "
-                f"not on this one ({body_fingerprint(body)!r})"
-            )
-        network = make_task(TrainConfig(**self.config), body).build_model()
-        result = network.load_state_dict(self.parameters, strict=False)
-        rebuilt = {name for name, _ in network.named_buffers()} - _learned_names(network)
-        missing = [name for name in result.missing_keys if name not in rebuilt]
-        if missing or result.unexpected_keys:
-            raise ValueError(
-                f"{self.source}: parameters do not fit the {self.config['task']} network "
-                f"(missing {missing}, unexpected {result.unexpected_keys})"
-            )
+        network = load_network(
+            self.config, self.identity, self.parameters, body, self.source, learned_only=True
+        )
         if isinstance(network, SizerNet):
             network.typical = dict(self.extras)
-        network.eval()
         return network
 
 
@@ -157,102 +141,9 @@ def load_pretrained(
         raise ValueError(
             f"no shipped {kind} weights for {garment_class!r}; shipped: {known or 'none'}"
         )
-    model = body if body is not None else body_models.load("default")
+    model = body if body is not None else body_models.default_body()
     network = read_pretrained(paths[0]).build(model)
     if kind in ("pose", "shape"):
         part: nn.Module = getattr(network, kind)
         return part
     return network
-
-
-def _learned_names(network: nn.Module) -> set[str]:
-    """The state a training run changes: every parameter, and the buffers
-    a module lists in `learned_buffers` (ParserNet's `mix`)."""
-    names = {name for name, _ in network.named_parameters()}
-    for prefix, module in network.named_modules():
-        for buffer in getattr(module, "learned_buffers", ()):
-            names.add(f"{prefix}.{buffer}" if prefix else buffer)
-    return names
-
-
-def export_weights(
-    checkpoint: str | os.PathLike[str],
-    out: str | os.PathLike[str],
-    extras: dict[str, torch.Tensor] | None = None,
-) -> Path:
-    """Write the shipped form of a training run's checkpoint to `out`:
-    parameters only (float16), no optimiser or random state, and the data
-    and output paths of the machine it was trained on blanked."""
-    from sizer.training.checkpoint import load_checkpoint
-
-    content = load_checkpoint(checkpoint)
-    network_state: dict[str, torch.Tensor] = content["model"]
-    config = dict(content["config"], data="", out="")
-    identity = content["identity"]
-    # Only what training changes travels; the rest (neighbourhoods, cut-out
-    # priors, frames) is rebuilt from the template.
-    from sizer import body as body_models
-    from sizer.training.config import TrainConfig
-    from sizer.training.tasks import make_task
-
-    fresh = make_task(TrainConfig(**config), body_models.load("default")).build_model()
-    names = _learned_names(fresh)
-    parameters = {
-        name: value.detach().to(STORED).clone()
-        for name, value in network_state.items()
-        if name in names
-    }
-    history = content.get("metrics", [])
-    last_epoch = max((row["epoch"] for row in history), default=-1)
-    shipped = {
-        "format": FORMAT,
-        "identity": identity,
-        "config": config,
-        "parameters": parameters,
-        "metrics": [row for row in history if row["epoch"] == last_epoch],
-        "seconds": float(content.get("seconds", 0.0)),
-        "extras": {name: value.to(STORED) for name, value in (extras or {}).items()},
-    }
-    target = Path(out)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(shipped, target)
-    return target
-
-
-def typical_fits(
-    data: str | os.PathLike[str], garment_class: str, body: BodyModel
-) -> dict[str, torch.Tensor]:
-    """What `recommend` needs from the training split of `data` for one
-    class: "mean_offsets" (4, m, 3), the mean offsets `D` of each size in
-    the template's rest frame (zero for a size with no samples), and
-    "mean_gap_mm" (4,), each size's mean garment-to-body gap (NaN where
-    none)."""
-    from sizer import metrics
-    from sizer.data import SizerDataset
-    from sizer.garments import garment_frame, template
-    from sizer.sizes import SIZES
-
-    tpl = template(garment_class, body)
-    samples = SizerDataset(data, split="train", garment_class=garment_class)
-    if not len(samples):
-        raise ValueError(f"{data}: no training samples of {garment_class!r}")
-    offsets = torch.zeros(len(SIZES), tpl.num_vertices, 3, dtype=torch.float64)
-    gaps: list[list[float]] = [[] for _ in SIZES]
-    faces = body.faces.numpy()
-    for index in range(len(samples)):
-        item = samples[index]
-        size = SIZES.index(item["sizes"][garment_class])
-        betas, pose, trans = item["betas"][None], item["pose"][None], item["trans"][None]
-        garment = item["garments"][garment_class][None]
-        with torch.no_grad():
-            frame = garment_frame(body, tpl, betas, pose, trans, garment)
-            offsets[size] += frame.unpose(garment)[0].double()
-            smooth = body(betas, pose, trans=trans).vertices[0]
-        gaps[size].append(float(metrics.mean_gap(garment[0].numpy(), smooth.numpy(), faces)))
-    counts = torch.tensor([max(len(g), 1) for g in gaps], dtype=torch.float64)
-    return {
-        "mean_offsets": (offsets / counts[:, None, None]).float(),
-        "mean_gap_mm": torch.tensor(
-            [sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32
-        ),
-    }

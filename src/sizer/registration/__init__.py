@@ -7,10 +7,11 @@ floor, debris, samples), `fit` (facing, pose and shape), `offsets`
 (SMPL+D), `register` (the whole, and the `Registration` result).
 """
 
+from sizer.frames import AXES, UNITS
 from sizer.registration.fit import FIT, BodyFit, FitSettings, fit_body
 from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
 from sizer.registration.register import UNEXPLAINED, Registration, register
-from sizer.registration.scan import AXES, UNITS, PreparedScan, prepare_scan
+from sizer.registration.scan import PreparedScan, prepare_scan
 
 __all__ = [
     "AXES",

@@ -147,7 +147,7 @@ def register(
     Args:
         vertices: (N, 3) the scan's points, any unit and orientation.
         faces: (F, 3) its triangles, or None for a point cloud.
-        body: the body model (default: `sizer.body.load("default")`).
+        body: the body model (default: `sizer.body.default_body()`).
         units: "auto", "m", "cm" or "mm"; up: "auto" or "+x" ... "-z".
         fit, offsets: the settings of the two fits.
         seed: fixes the surface sampling and the fit's subsampling.
@@ -160,7 +160,7 @@ def register(
     """
     from sizer import body as body_models
 
-    model = body if body is not None else body_models.load("default")
+    model = body if body is not None else body_models.default_body()
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)

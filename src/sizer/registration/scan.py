@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sizer.frames import AXES, UNITS
 from sizer.geometry import (
     cloud_components,
     cloud_normals,
@@ -23,10 +24,7 @@ from sizer.geometry import (
     sample_surface,
 )
 
-__all__ = ["AXES", "UNITS", "PreparedScan", "detect_units", "detect_up", "prepare_scan"]
-
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
+__all__ = ["PreparedScan", "detect_units", "detect_up", "prepare_scan"]
 MIN_POINTS = 500
 # A standing adult or child is 0.5..2.5 m tall; the unit that puts the
 # scan's height in that range is the scan's unit.

@@ -19,6 +19,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer._atomic import replacing
+from sizer.models.registry import load_network
 
 __all__ = [
     "load_checkpoint",
@@ -95,18 +96,7 @@ def load_model(path: str | os.PathLike[str], body: Any) -> torch.nn.Module:
     """The trained network of a training run's checkpoint, rebuilt from its
     resolved config on `body` (which must be the body model it was trained
     on), in eval mode."""
-    from sizer.garments.template import body_fingerprint
-    from sizer.training.config import TrainConfig
-    from sizer.training.tasks import make_task
-
     content = load_checkpoint(path)
-    trained_on = content.get("identity", {}).get("body_model")
-    if trained_on != body_fingerprint(body):
-        raise ValueError(
-            f"{path}: trained on body model {trained_on!r}, not on this one "
-            f"({body_fingerprint(body)!r})"
-        )
-    network = make_task(TrainConfig(**content["config"]), body).build_model()
-    network.load_state_dict(content["model"])
-    network.eval()
-    return network
+    return load_network(
+        content["config"], content.get("identity", {}), content["model"], body, str(path)
+    )

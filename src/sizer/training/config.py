@@ -7,6 +7,7 @@ import dataclasses
 import os
 import sys
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["TASKS", "TrainConfig", "load_config"]
+__all__ = ["PRESETS", "TASKS", "TrainConfig", "load_config", "preset_path"]
 
 TASKS = ("poseshape", "parser", "sizer")
 LR_SCHEDULES = ("constant", "cosine")
@@ -116,3 +117,17 @@ def load_config(preset: str | os.PathLike[str] | None = None, **overrides: Any) 
         return TrainConfig(**values)
     except TypeError as error:
         raise ValueError(f"config: {error}") from None
+
+
+PRESETS = resources.files("sizer.training") / "presets"
+
+
+def preset_path(name: str) -> Path:
+    """The shipped preset `name` (ValueError listing them when unknown)."""
+    path = Path(str(PRESETS / f"{name}.toml"))
+    if not path.is_file():
+        known = sorted(
+            p.name.removesuffix(".toml") for p in PRESETS.iterdir() if p.name.endswith(".toml")
+        )
+        raise ValueError(f"unknown preset {name!r}; expected one of {known}")
+    return path

@@ -12,18 +12,17 @@ from torch import nn
 from torch.utils.data import Dataset
 
 from sizer import losses
-from sizer.baselines.fc import FCParser
 from sizer.body import BodyModel
 from sizer.data import SizePairs, SizerDataset
 from sizer.garments import template, visible_skin
 from sizer.garments.template import body_fingerprint
 from sizer.models import (
-    ParserNet,
     PoseRegressor,
+    PoseShapeNet,
     ShapeRegressor,
-    SizerNet,
     regressed_smooth_body,
 )
+from sizer.models.registry import build_network
 from sizer.training.config import TrainConfig
 
 __all__ = [
@@ -116,7 +115,9 @@ class Task:
         }
 
     def build_model(self) -> nn.Module:
-        raise NotImplementedError
+        """A fresh network for this config (`sizer.models.registry`)."""
+        config = self.config
+        return build_network(config.task, config.garment_class, config.model, self.body)
 
     def dataset(self, split: str) -> TaskItems:
         raise NotImplementedError
@@ -141,26 +142,11 @@ class Task:
                 )
 
 
-class _PoseShape(nn.Module):
-    """Both regressors in one module (one optimiser, one DDP wrapper)."""
-
-    def __init__(self, body: BodyModel, **kwargs: Any) -> None:
-        super().__init__()
-        self.pose = PoseRegressor(body, **kwargs)
-        self.shape = ShapeRegressor(body, **kwargs)
-
-    def forward(self, registration: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.pose(registration), self.shape(registration)
-
-
 class PoseShapeTask(Task):
     """`f^θ` and `f^β` together, each against the other's reference value
     (eqs. 4-5; the paper trains them separately at first this way)."""
 
     defaults = POSESHAPE_WEIGHTS
-
-    def build_model(self) -> nn.Module:
-        return _PoseShape(self.body, **self.config.model)
 
     def dataset(self, split: str) -> TaskItems:
         source = SizerDataset(self.config.data, split=split)
@@ -213,14 +199,6 @@ class ParserTask(Task):
     def is_fc(self) -> bool:
         """The FC baseline (`model.arch = "fc"`): D^g directly, no W."""
         return self.config.model.get("arch") == "fc"
-
-    def build_model(self) -> nn.Module:
-        if self.is_fc:
-            if self.template is None:
-                raise ValueError("the FC baseline parses garments, not the body")
-            options = {k: v for k, v in self.config.model.items() if k != "arch"}
-            return FCParser(self.body, self.template, **options)
-        return ParserNet(self.body, self.template, **self.config.model)
 
     def before_step(self, model: nn.Module, step: int) -> None:
         if not self.is_fc:
@@ -336,7 +314,7 @@ def _load_regressors(source: str, body: BodyModel) -> tuple[PoseRegressor, Shape
         shape_net = load_pretrained("shape", body=body)
     else:
         both = load_model(source, body)
-        if not isinstance(both, _PoseShape):
+        if not isinstance(both, PoseShapeNet):
             raise ValueError(f"regressors: {source} is not a poseshape run's checkpoint")
         pose_net, shape_net = both.pose, both.shape
     assert isinstance(pose_net, PoseRegressor)
@@ -357,9 +335,6 @@ class SizerTask(Task):
     def __init__(self, config: TrainConfig, body: BodyModel) -> None:
         super().__init__(config, body)
         self.template = template(config.garment_class, body)
-
-    def build_model(self) -> nn.Module:
-        return SizerNet(self.body, self.template, **self.config.model)
 
     def dataset(self, split: str) -> TaskItems:
         source = SizePairs(self.config.data, self.config.garment_class, split=split)

@@ -17,27 +17,11 @@ import argparse
 import logging
 import sys
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path
 
 from sizer._argtypes import finite_float, integer
-from sizer.training.config import load_config
-from sizer.training.loop import train
 
-__all__ = ["PRESETS", "main", "preset_path"]
-
-PRESETS = resources.files("sizer.training") / "presets"
-
-
-def preset_path(name: str) -> Path:
-    """The shipped preset `name` (ValueError listing them when unknown)."""
-    path = Path(str(PRESETS / f"{name}.toml"))
-    if not path.is_file():
-        known = sorted(
-            p.name.removesuffix(".toml") for p in PRESETS.iterdir() if p.name.endswith(".toml")
-        )
-        raise ValueError(f"unknown preset {name!r}; expected one of {known}")
-    return path
+__all__ = ["main"]
 
 
 def _parser(task: str) -> argparse.ArgumentParser:
@@ -73,6 +57,9 @@ def _parser(task: str) -> argparse.ArgumentParser:
 def main(task: str, argv: Sequence[str] | None = None) -> int:
     """Parse `argv`, train, print the last epoch's metrics; 2 on bad input."""
     args = _parser(task).parse_args(argv)
+    from sizer.training.config import load_config, preset_path
+    from sizer.training.loop import train
+
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         path = args.config if args.config is not None else preset_path(args.preset)

@@ -1,5 +1,6 @@
-"""The application commands of `sizer`: parse, resize, resize-mesh,
-recommend and demo (registered on the main parser by `add_commands`)."""
+"""The application commands of `sizer`: register, measure, parse, resize,
+resize-mesh, recommend and demo (registered on the main parser by
+`add_commands`). Handlers import the applications when they run."""
 
 from __future__ import annotations
 
@@ -9,10 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from sizer._argtypes import finite_float, integer
-from sizer.apps.demo import DEMO_OUTFIT
 from sizer.sizes import SIZES
 
 __all__ = ["add_commands"]
@@ -48,6 +46,8 @@ def _registered_mesh(path: Path, body: Any, out: Path | None = None) -> Any:
 def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
     """β, θ and the translation from --betas or --params (a parse.json);
     θ and the translation from --params only."""
+    import numpy as np
+
     from sizer.apps.resize import check_betas
 
     if args.params is not None:
@@ -86,7 +86,7 @@ def _classes(args: argparse.Namespace) -> list[str]:
 def _parse(args: argparse.Namespace) -> int:
     from sizer import io
     from sizer.apps import parse_mesh
-    from sizer.apps.parse import default_body
+    from sizer.body import default_body
     from sizer.garments import template
 
     body = default_body()
@@ -114,7 +114,7 @@ def _parse(args: argparse.Namespace) -> int:
 def _resize(args: argparse.Namespace) -> int:
     from sizer import io
     from sizer.apps import resize_garment
-    from sizer.apps.parse import default_body
+    from sizer.body import default_body
     from sizer.garments import template
 
     body = default_body()
@@ -134,7 +134,7 @@ def _resize(args: argparse.Namespace) -> int:
 def _resize_mesh(args: argparse.Namespace) -> int:
     from sizer import io
     from sizer.apps import resize_mesh
-    from sizer.apps.parse import default_body
+    from sizer.body import default_body
     from sizer.garments import template
 
     body = default_body()
@@ -158,7 +158,7 @@ def _resize_mesh(args: argparse.Namespace) -> int:
 
 def _recommend(args: argparse.Namespace) -> int:
     from sizer.apps import parse_mesh, recommend
-    from sizer.apps.parse import default_body
+    from sizer.body import default_body
 
     body = default_body()
     garment = None
@@ -233,7 +233,7 @@ def _measure(args: argparse.Namespace) -> int:
 
 
 def _scan_options(parser: argparse.ArgumentParser) -> None:
-    from sizer.registration import AXES, UNITS
+    from sizer.frames import AXES, UNITS
 
     parser.add_argument(
         "--units",
@@ -253,9 +253,10 @@ def _scan_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from sizer.apps.demo import run_demo
+    from sizer.apps.demo import DEMO_OUTFIT, run_demo
 
-    result = run_demo(args.out, seed=args.seed, outfit=args.garments)
+    outfit = args.garments if args.garments is not None else DEMO_OUTFIT
+    result = run_demo(args.out, seed=args.seed, outfit=outfit)
     print(result.summary, end="")
     print(f"\nwrote {result.out / 'summary.md'}, {result.out / 'viewer.html'} and renders")
     return 0
@@ -383,9 +384,8 @@ def add_commands(commands: Any) -> None:
     demo.add_argument(
         "--garments",
         nargs=2,
-        default=list(DEMO_OUTFIT),
         metavar="CLASS",
-        help=f"an upper and a lower class (default: {' '.join(DEMO_OUTFIT)})",
+        help="an upper and a lower class (default: the demo's outfit, t-shirt and pants)",
     )
     demo.set_defaults(run=_demo)
 

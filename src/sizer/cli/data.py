@@ -1,19 +1,17 @@
-"""The `sizer` command line."""
+"""The dataset and benchmark commands of `sizer`: showcase, data synth,
+data card and eval (registered on the main parser by `add_commands`).
+Each handler imports what it needs when it runs, so building the parser
+stays free of torch."""
 
 from __future__ import annotations
 
 import argparse
-import logging
-import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sizer import __version__
 from sizer._argtypes import integer
-from sizer.apps.cli import add_commands
 
-__all__ = ["main"]
+__all__ = ["add_commands"]
 
 
 def _showcase(args: argparse.Namespace) -> int:
@@ -150,14 +148,8 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="sizer",
-        description="Size-sensitive 3D clothing: garment parsing and resizing (SIZER).",
-    )
-    parser.add_argument("--version", action="version", version=f"sizer {__version__}")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+def add_commands(commands: Any) -> None:
+    """Register showcase, data and eval on the main parser's subcommands."""
     showcase = commands.add_parser(
         "showcase",
         help="run every mesh kernel on a body-sized mesh and print timings",
@@ -181,8 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     synth = data_commands.add_parser(
         "synth",
         help="drape a synthetic SIZER-style dataset (needs the sim extra)",
-        description="Sew garments from their size tables' patterns (generator v2; the full "
-        "preset is still v1's graded body cuts), drape them on sampled subjects with newton's "
+        description="Sew garments from their size tables' patterns (generator v2), drape "
+        "them on sampled subjects with newton's "
         "cloth solver and write samples and a manifest to OUT. Deterministic from --seed; "
         "reruns resume; --shard i/n splits the work between runs.",
     )
@@ -231,25 +223,3 @@ def build_parser() -> argparse.ArgumentParser:
         "--tables", nargs="+", choices=("1", "2"), default=["1", "2"], help="which tables"
     )
     evaluate.set_defaults(run=_eval)
-    add_commands(commands)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status. Errors a user can fix print one
-    line on stderr and exit 2, without a traceback."""
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
-    try:
-        status: int = args.run(args)
-    except (ValueError, OSError) as error:
-        print(f"sizer {args.command}: error: {error}", file=sys.stderr)
-        return 2
-    return status
-
-
-if __name__ == "__main__":
-    sys.exit(main())

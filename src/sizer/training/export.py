@@ -1,0 +1,95 @@
+"""From a training run to shipped weights: the parameters a run learned,
+packed as `sizer.models.pretrained` reads them, and the training data's
+statistics a SizerNet file carries for `recommend`."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+
+from sizer import metrics
+from sizer.body import BodyModel, default_body
+from sizer.data import SizerDataset
+from sizer.garments import garment_frame, template
+from sizer.models.pretrained import FORMAT, STORED
+from sizer.models.registry import build_network, learned_names
+from sizer.sizes import SIZES
+from sizer.training.checkpoint import load_checkpoint
+
+__all__ = ["export_weights", "typical_fits"]
+
+
+def export_weights(
+    checkpoint: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    extras: dict[str, torch.Tensor] | None = None,
+) -> Path:
+    """Write the shipped form of a training run's checkpoint to `out`:
+    the learned parameters only (float16), no optimiser or random state,
+    and the data and output paths of the machine it was trained on blanked."""
+    content = load_checkpoint(checkpoint)
+    network_state: dict[str, torch.Tensor] = content["model"]
+    config = dict(content["config"], data="", out="")
+    # Which names are learned depends on the network's structure only, not
+    # on the body it is built on.
+    fresh = build_network(
+        config["task"], config.get("garment_class", ""), config.get("model", {}), default_body()
+    )
+    names = learned_names(fresh)
+    parameters = {
+        name: value.detach().to(STORED).clone()
+        for name, value in network_state.items()
+        if name in names
+    }
+    history = content.get("metrics", [])
+    last_epoch = max((row["epoch"] for row in history), default=-1)
+    shipped = {
+        "format": FORMAT,
+        "identity": content["identity"],
+        "config": config,
+        "parameters": parameters,
+        "metrics": [row for row in history if row["epoch"] == last_epoch],
+        "seconds": float(content.get("seconds", 0.0)),
+        "extras": {name: value.to(STORED) for name, value in (extras or {}).items()},
+    }
+    target = Path(out)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(shipped, target)
+    return target
+
+
+def typical_fits(
+    data: str | os.PathLike[str], garment_class: str, body: BodyModel
+) -> dict[str, torch.Tensor]:
+    """What `recommend` needs from the training split of `data` for one
+    class: "mean_offsets" (4, m, 3), the mean offsets `D` of each size in
+    the template's rest frame (zero for a size with no samples), and
+    "mean_gap_mm" (4,), each size's mean garment-to-body gap (NaN where
+    none)."""
+
+    tpl = template(garment_class, body)
+    samples = SizerDataset(data, split="train", garment_class=garment_class)
+    if not len(samples):
+        raise ValueError(f"{data}: no training samples of {garment_class!r}")
+    offsets = torch.zeros(len(SIZES), tpl.num_vertices, 3, dtype=torch.float64)
+    gaps: list[list[float]] = [[] for _ in SIZES]
+    faces = body.faces.numpy()
+    for index in range(len(samples)):
+        item = samples[index]
+        size = SIZES.index(item["sizes"][garment_class])
+        betas, pose, trans = item["betas"][None], item["pose"][None], item["trans"][None]
+        garment = item["garments"][garment_class][None]
+        with torch.no_grad():
+            frame = garment_frame(body, tpl, betas, pose, trans, garment)
+            offsets[size] += frame.unpose(garment)[0].double()
+            smooth = body(betas, pose, trans=trans).vertices[0]
+        gaps[size].append(float(metrics.mean_gap(garment[0].numpy(), smooth.numpy(), faces)))
+    counts = torch.tensor([max(len(g), 1) for g in gaps], dtype=torch.float64)
+    return {
+        "mean_offsets": (offsets / counts[:, None, None]).float(),
+        "mean_gap_mm": torch.tensor(
+            [sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32
+        ),
+    }
