@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from sizer import body, garments, losses
+from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models import (
     ParserNet,
     PoseRegressor,
@@ -17,7 +18,6 @@ from sizer.models import (
     SizerNet,
     farthest_points,
     size_one_hot,
-    vertex_normals,
 )
 
 
@@ -112,7 +112,7 @@ def test_body_parser_keeps_the_smooth_body_under_the_cloth(
     # The same input twice, 1 cm out along the normals where a t-shirt
     # covers: a t-shirt on the first body, bare skin (a fuller torso than
     # the smooth body's) on the second. Only `skin` tells them apart.
-    normals = vertex_normals(smooth, model.faces)
+    normals = torch_vertex_normals(smooth, model.faces)
     registration = smooth + 0.01 * torch.from_numpy(covered)[None, :, None] * normals
     skin = torch.from_numpy(np.stack([~covered, np.ones_like(covered)]))  # (2, V)
     weights = torch.tensor(
@@ -193,12 +193,12 @@ def test_sizer_net_starts_at_identity_and_learns(
     net = SizerNet(model, template, hidden=32)
     sizes_in, sizes_out = torch.tensor([0, 1]), torch.tensor([2, 3])
     garment = garments.garment_vertices(model, template, betas, pose)
-    garment = garment + 0.003 * vertex_normals(garment, torch.from_numpy(template.faces))
+    garment = garment + 0.003 * torch_vertex_normals(garment, torch.from_numpy(template.faces))
     resized = net(garment, betas, sizes_in, sizes_out, pose=pose)
     assert resized.shape == garment.shape
     torch.testing.assert_close(resized, garment, atol=2e-6, rtol=0)
     # A bigger size: 1 cm further out along the normals per size step.
-    normals = vertex_normals(garment, torch.from_numpy(template.faces))
+    normals = torch_vertex_normals(garment, torch.from_numpy(template.faces))
     target = garment + 0.01 * (sizes_out - sizes_in).float()[:, None, None] * normals
     optimiser = torch.optim.Adam(net.parameters(), lr=3e-3)
     before = losses.vertex_l1(net(garment, betas, sizes_in, sizes_out, pose=pose), target).item()

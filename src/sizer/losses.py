@@ -11,6 +11,7 @@ sigmoid scale and `d_tol`.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -19,19 +20,17 @@ from numpy.typing import NDArray
 
 from sizer.body import BodyModel
 from sizer.geometry import closest_points, geodesic_distances, mesh_edges
+from sizer.geometry.differentiable import laplacian_coordinates, torch_face_normals
 
 __all__ = [
     "D_TOL",
     "GEODESIC_SCALE",
     "body_geodesic_l1",
-    "face_normals",
     "interpenetration_loss",
-    "laplacian_coordinates",
     "laplacian_loss",
     "normal_loss",
     "pose_loss",
     "shape_loss",
-    "shape_sigmas",
     "skin_weights",
     "under_cloth_l1",
     "vertex_l1",
@@ -153,17 +152,6 @@ def under_cloth_l1(
     return body_geodesic_l1(predicted, smooth_body, 1.0 - weights)
 
 
-def face_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """(B, F, 3) unit face normals by the right-hand rule (zero-area faces
-    give a zero vector), differentiable."""
-    corners = vertices[:, faces]  # (B, F, 3, 3)
-    normals = torch.linalg.cross(
-        corners[:, :, 1] - corners[:, :, 0], corners[:, :, 2] - corners[:, :, 0], dim=-1
-    )
-    unit: torch.Tensor = normals / normals.norm(dim=-1, keepdim=True).clamp_min(1e-20)
-    return unit
-
-
 def normal_loss(predicted: torch.Tensor, target: torch.Tensor, faces: Any) -> torch.Tensor:
     """Eq. 11: mean over faces (and the batch) of `1 - N_GT . N_P`, from 0
     (same orientation) to 2 (flipped).
@@ -174,26 +162,10 @@ def normal_loss(predicted: torch.Tensor, target: torch.Tensor, faces: Any) -> to
     """
     _check_pair(predicted, target)
     face_ids = _faces(faces, predicted.device)
-    cosine = (face_normals(predicted, face_ids) * face_normals(target, face_ids)).sum(dim=-1)
+    cosine = (torch_face_normals(predicted, face_ids) * torch_face_normals(target, face_ids)).sum(
+        dim=-1
+    )
     return (1.0 - cosine).mean()
-
-
-def laplacian_coordinates(vertices: torch.Tensor, edges: torch.Tensor) -> torch.Tensor:
-    """Uniform graph Laplacian `L G`: each vertex minus the mean of its
-    edge neighbours, (B, m, 3); isolated vertices give zero.
-
-    Args:
-        vertices: (B, m, 3).
-        edges: (E, 2) unique undirected edges.
-    """
-    count = vertices.shape[1]
-    source = torch.cat([edges[:, 0], edges[:, 1]])
-    target = torch.cat([edges[:, 1], edges[:, 0]])
-    sums = torch.zeros_like(vertices).index_add_(1, source, vertices[:, target])
-    degree = torch.zeros(count, dtype=vertices.dtype, device=vertices.device)
-    degree.index_add_(0, source, torch.ones_like(source, dtype=vertices.dtype))
-    means = sums / degree.clamp_min(1.0)[None, :, None]
-    return torch.where(degree[None, :, None] > 0, vertices - means, torch.zeros_like(vertices))
 
 
 def laplacian_loss(predicted: torch.Tensor, target: torch.Tensor, faces: Any) -> torch.Tensor:
@@ -263,7 +235,7 @@ def interpenetration_loss(
     # N . (G - any corner): exact, and free of the float32 barycentric
     # coordinates the kernel returns.
     corner = body[batch, face_ids[hit_faces, 0]]  # (B, m, 3)
-    hit_normals = face_normals(body, face_ids)[batch, hit_faces]  # (B, m, 3)
+    hit_normals = torch_face_normals(body, face_ids)[batch, hit_faces]  # (B, m, 3)
     depth = torch.relu(-(hit_normals * (predicted - corner)).sum(dim=-1))  # (B, m)
     active = (predicted - target).norm(dim=-1) < d_tol
     loss: torch.Tensor = (depth * active).sum(dim=1).mean() / predicted.shape[1]
@@ -303,15 +275,6 @@ def _mean_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return distance
 
 
-def shape_sigmas(body: BodyModel) -> torch.Tensor:
-    """(S,) the geometric size of each shape coefficient: the RMS vertex
-    displacement (m) of one unit of `β_i`. The paper scales eq. 5 by the
-    standard deviations of SMPL's shape PCA; with unit-variance β those are
-    exactly how far a unit of each coefficient moves the surface."""
-    sigmas: torch.Tensor = body.shapedirs.square().sum(dim=1).mean(dim=0).sqrt()
-    return sigmas
-
-
 def pose_loss(
     body: BodyModel,
     predicted_pose: torch.Tensor,
@@ -345,9 +308,13 @@ def shape_loss(
     w_vertex: float = 1.0,
 ) -> torch.Tensor:
     """Eq. 5: `w_shape Σ_i σ_i (β̂_i - β_i)² + w_v ||M(β̂, θ, 0) - M(β, θ, D)||`
-    with the reference θ and `σ = shape_sigmas(body)`; reductions as in
-    `pose_loss`."""
-    sigmas = shape_sigmas(body).to(predicted_betas)
+    with the reference θ; reductions as in `pose_loss`.
+
+    σ is the body model's `betas_std` (the paper's shape-PCA standard
+    deviations) taken per vertex: divided by sqrt(V), it is the RMS
+    displacement (m) one unit of `β_i` gives a vertex, so the term does not
+    grow with the mesh's resolution."""
+    sigmas = (body.betas_std / math.sqrt(body.num_vertices)).to(predicted_betas)
     parameters = (sigmas * (predicted_betas - betas).square()).sum(dim=1).mean()
     smooth = body(predicted_betas, pose).vertices
     return w_shape * parameters + w_vertex * _mean_distance(smooth, registration)

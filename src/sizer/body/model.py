@@ -60,7 +60,8 @@ class BodyModel(nn.Module):
         self.register_buffer("parents", torch.tensor(data.parents, dtype=torch.long))
         self.register_buffer("faces", torch.tensor(data.faces, dtype=torch.long))
         self.register_buffer("region_labels", torch.tensor(data.region_labels, dtype=torch.long))
-        # sigma_i: the norm of each shape direction over all vertex coordinates,
+        # sigma_i (the one σ_β: sampling and eq. 5's shape loss use it): the
+        # norm of each shape direction over all vertex coordinates,
         # i.e. the PCA standard deviation when directions are sigma-scaled
         # orthonormal components (SMPL's and the default model's are).
         norms = np.linalg.norm(data.shapedirs.reshape(-1, data.num_betas), axis=0)

@@ -1,9 +1,15 @@
 """Geometry kernels on triangle meshes and point sets: closest points and
 signed distance, nearest neighbours, components, measures, gather-sum and
-mesh-graph geodesics. Batched forms take
+mesh-graph geodesics (numpy in, numpy out, on the Rust core), and the
+differentiable torch forms of normals and the Laplacian. Batched forms take
 `(B, V, 3)` vertices sharing one `(F, 3)` face array."""
 
 from sizer.geometry.closest import ClosestPoints, MeshBVH, closest_points, signed_distances
+from sizer.geometry.differentiable import (
+    laplacian_coordinates,
+    torch_face_normals,
+    torch_vertex_normals,
+)
 from sizer.geometry.gather import GatherSum, gather_sum, gather_sum_backward, torch_gather_sum
 from sizer.geometry.graph import GeodesicNeighbours, geodesic_distances, geodesic_knn, mesh_edges
 from sizer.geometry.measures import face_normals, surface_area, vertex_error, vertex_normals
@@ -35,6 +41,7 @@ __all__ = [
     "geodesic_knn",
     "girth",
     "hull_perimeter",
+    "laplacian_coordinates",
     "mesh_components",
     "mesh_edges",
     "plane_section",
@@ -42,7 +49,9 @@ __all__ = [
     "sample_surface",
     "signed_distances",
     "surface_area",
+    "torch_face_normals",
     "torch_gather_sum",
+    "torch_vertex_normals",
     "uv_sphere",
     "vertex_error",
     "vertex_normals",

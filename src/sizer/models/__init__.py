@@ -3,7 +3,7 @@ parsing baseline, SizerNet; the registry that builds and loads them, and
 the shipped weights."""
 
 from sizer.models.fc import FCParser
-from sizer.models.features import farthest_points, size_one_hot, vertex_normals
+from sizer.models.features import farthest_points, size_one_hot
 from sizer.models.parser import ParserNet, ParserOutput
 from sizer.models.poseshape import (
     PoseRegressor,
@@ -32,5 +32,4 @@ __all__ = [
     "pretrained_classes",
     "regressed_smooth_body",
     "size_one_hot",
-    "vertex_normals",
 ]

@@ -10,7 +10,8 @@ from torch import nn
 
 from sizer.body import BodyModel
 from sizer.garments import GarmentTemplate, garment_frame
-from sizer.models.features import vertex_normals, zero_linear
+from sizer.geometry.differentiable import torch_vertex_normals
+from sizer.models.features import zero_linear
 
 __all__ = ["FCParser"]
 
@@ -57,7 +58,7 @@ class FCParser(nn.Module):
                 f"got {tuple(registration.shape)}"
             )
         centre = registration.mean(dim=1, keepdim=True)
-        normals = vertex_normals(registration, self.faces)
+        normals = torch_vertex_normals(registration, self.faces)
         flat = torch.cat([registration - centre, normals], dim=-1).flatten(1)  # (B, 6V)
         offsets = self.net(flat).reshape(len(registration), -1, 3)  # (B, m, 3)
         frame = garment_frame(self._body, self.template, betas, pose, trans)

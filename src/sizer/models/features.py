@@ -1,5 +1,6 @@
-"""Input features the networks share: differentiable vertex normals, an
-even subset of body vertices, and one-hot sizes."""
+"""Input features the networks share: an even subset of body vertices,
+one-hot sizes, and zero-initialised output layers (the normals they read
+are `sizer.geometry.differentiable.torch_vertex_normals`)."""
 
 from __future__ import annotations
 
@@ -12,22 +13,7 @@ from torch import nn
 
 from sizer.sizes import SIZES
 
-__all__ = ["farthest_points", "size_one_hot", "vertex_normals", "zero_linear"]
-
-
-def vertex_normals(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
-    """Area-weighted unit vertex normals (B, V, 3) of `vertices` (B, V, 3)
-    over `faces` (F, 3), in torch (differentiable, any device); zero for
-    vertices no face uses."""
-    corners = vertices[:, faces]  # (B, F, 3, 3)
-    face_normals = torch.linalg.cross(
-        corners[:, :, 1] - corners[:, :, 0], corners[:, :, 2] - corners[:, :, 0], dim=-1
-    )  # (B, F, 3), length twice the area
-    sums = torch.zeros_like(vertices)
-    for corner in range(3):
-        sums = sums.index_add(1, faces[:, corner], face_normals)
-    normals: torch.Tensor = sums / sums.norm(dim=-1, keepdim=True).clamp_min(1e-20)
-    return normals
+__all__ = ["farthest_points", "size_one_hot", "zero_linear"]
 
 
 def farthest_points(points: NDArray[Any], count: int) -> NDArray[np.int64]:

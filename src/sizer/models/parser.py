@@ -61,7 +61,8 @@ from sizer.body import BodyModel
 from sizer.garments import GarmentTemplate
 from sizer.garments.template import NEIGHBOURHOOD
 from sizer.geometry import geodesic_knn, torch_gather_sum
-from sizer.models.features import farthest_points, vertex_normals, zero_linear
+from sizer.geometry.differentiable import torch_vertex_normals
+from sizer.models.features import farthest_points, zero_linear
 
 __all__ = ["ParserNet", "ParserOutput"]
 
@@ -243,7 +244,7 @@ class ParserNet(nn.Module):
                 f"got {tuple(registration.shape)}"
             )
         if normals is None:
-            normals = vertex_normals(registration, self.faces)
+            normals = torch_vertex_normals(registration, self.faces)
         sources, source_normals = registration, normals
         if self.garment_class == "body":
             if smooth_body is None or smooth_body.shape != registration.shape:
@@ -257,7 +258,9 @@ class ParserNet(nn.Module):
                     f"vertices no garment covers, got {None if skin is None else tuple(skin.shape)}"
                 )
             sources = torch.cat([registration, smooth_body], dim=1)  # (B, 2V, 3)
-            source_normals = torch.cat([normals, vertex_normals(smooth_body, self.faces)], dim=1)
+            source_normals = torch.cat(
+                [normals, torch_vertex_normals(smooth_body, self.faces)], dim=1
+            )
             visible = skin.to(registration.dtype)[..., None]  # (B, V, 1)
             extra = [visible]
             prior = visible * self.skin_prior + (1.0 - visible) * self.prior  # (B, m, K)

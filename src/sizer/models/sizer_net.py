@@ -24,7 +24,8 @@ from torch import nn
 
 from sizer.body import BodyModel
 from sizer.garments import GarmentTemplate, garment_frame, garment_vertices
-from sizer.models.features import size_one_hot, vertex_normals, zero_linear
+from sizer.geometry.differentiable import torch_vertex_normals
+from sizer.models.features import size_one_hot, zero_linear
 
 __all__ = ["SizerNet"]
 
@@ -57,7 +58,7 @@ class SizerNet(nn.Module):
             faces = torch.from_numpy(template.faces)
             # Where each vertex is on the template and which way is out:
             # growing a size is mostly a move along the normals.
-            frame = torch.cat([rest, vertex_normals(rest, faces)], dim=-1)[0]  # (m, 6)
+            frame = torch.cat([rest, torch_vertex_normals(rest, faces)], dim=-1)[0]  # (m, 6)
         self.register_buffer("rest_frame", frame)
         self.encoder_points = nn.Sequential(
             nn.Linear(9, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU()
