@@ -14,9 +14,10 @@ def _face_cross(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
     """(B, F, 3) cross products of each face's edges: the normal by the
     right-hand rule, of length twice the face's area."""
     corners = vertices[:, faces]  # (B, F, 3, 3)
-    return torch.linalg.cross(
+    cross: torch.Tensor = torch.linalg.cross(
         corners[:, :, 1] - corners[:, :, 0], corners[:, :, 2] - corners[:, :, 0], dim=-1
     )
+    return cross
 
 
 def _unit(vectors: torch.Tensor) -> torch.Tensor:
