@@ -1,15 +1,19 @@
 """The applications: parse a clothed mesh, resize garments, recommend a
-size, and the demo that runs them all."""
+size, and the demo that runs them all; a `Session` shares the body model,
+the networks and the skinned body between them."""
 
 from sizer.apps.parse import ParsedMesh, check_registration, parse_mesh
 from sizer.apps.recommend import FITS, Recommendation, SizeFit, recommend
 from sizer.apps.resize import ResizedMesh, check_size, resize_garment, resize_mesh
+from sizer.apps.session import PosedBody, Session
 
 __all__ = [
     "FITS",
     "ParsedMesh",
+    "PosedBody",
     "Recommendation",
     "ResizedMesh",
+    "Session",
     "SizeFit",
     "check_registration",
     "check_size",

@@ -23,9 +23,9 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from sizer import io, metrics
-from sizer.apps.parse import parse_mesh
 from sizer.apps.recommend import recommend
-from sizer.apps.resize import resize_garment
+from sizer.apps.resize import resize_garment, resize_mesh
+from sizer.apps.session import Session
 from sizer.body import default_body
 from sizer.garments import template
 from sizer.sizes import SIZES
@@ -103,19 +103,18 @@ def run_demo(
     templates = {name: template(name, body) for name in outfit}
 
     started = time.perf_counter()
-    parsed = parse_mesh(registration, outfit, body)
-    resized = {
-        name: resize_garment(
-            garment, name, "M", sizes, parsed.betas, parsed.pose, body, trans=parsed.trans
-        )
-        for name, garment in parsed.garments.items()
-    }
+    # One session: each network loads once, each body is skinned once.
+    session = Session(body)
+    resized_mesh = resize_mesh(registration, outfit, sizes, "M", session=session)
+    parsed, resized = resized_mesh.parsed, resized_mesh.garments
     from_truth = {
-        name: resize_garment(draped["M"][f"garment/{name}"], name, "M", sizes, betas, None, body)
+        name: resize_garment(
+            draped["M"][f"garment/{name}"], name, "M", sizes, betas, session=session
+        )
         for name in outfit
     }
     advice = {
-        name: recommend(name, parsed.betas, parsed.pose, body=body, trans=parsed.trans)
+        name: recommend(name, parsed.betas, parsed.pose, trans=parsed.trans, session=session)
         for name in outfit
     }
     seconds["parse, resize, recommend"] = time.perf_counter() - started

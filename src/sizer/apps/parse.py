@@ -12,7 +12,8 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from sizer.body import BodyModel, default_body
+from sizer.apps.session import Session
+from sizer.body import BodyModel
 from sizer.garments import template, visible_skin
 from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
 
@@ -64,17 +65,17 @@ def parse_mesh(
     parsers: Mapping[str, ParserNet] | None = None,
     pose_regressor: PoseRegressor | None = None,
     shape_regressor: ShapeRegressor | None = None,
+    session: Session | None = None,
 ) -> ParsedMesh:
     """Parse `registration` (V, 3), a clothed mesh registered to `body`
     (default: the embedded body model), into the garments of
     `garment_classes` (at most one upper and one lower) and the body.
 
-    Networks not given are the shipped ones (`load_pretrained`); `parsers`
+    Networks not given are the session's (the shipped ones); `parsers`
     maps a class (and "body") to its ParserNet.
     """
-    from sizer.models.pretrained import load_pretrained
-
-    model = body if body is not None else default_body()
+    session = session if session is not None else Session(body)
+    model = session.body
     vertices = check_registration(registration, model)
     layers = [template(name, model).layer for name in garment_classes]
     if len(layers) != len(set(layers)):
@@ -84,11 +85,9 @@ def parse_mesh(
     nets = dict(parsers or {})
     for name in [*garment_classes, "body"]:
         if name not in nets:
-            loaded = load_pretrained("parser", name, model)
-            assert isinstance(loaded, ParserNet)
-            nets[name] = loaded
-    pose_net = pose_regressor or load_pretrained("pose", body=model)
-    shape_net = shape_regressor or load_pretrained("shape", body=model)
+            nets[name] = session.parser(name)
+    pose_net = pose_regressor or session.pose_regressor()
+    shape_net = shape_regressor or session.shape_regressor()
     mesh = torch.from_numpy(vertices)[None]  # (1, V, 3)
     with torch.no_grad():
         skin = torch.from_numpy(visible_skin(garment_classes, model))[None]  # (1, V)

@@ -25,11 +25,10 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from sizer import metrics
-from sizer.apps.resize import check_betas, check_size, resize_garment, sizer_net_for
-from sizer.body import BodyModel, default_body
-from sizer.garments import garment_frame, template
-from sizer.geometry import signed_distances
+from sizer.apps.resize import check_betas, check_pose, check_size, resize_on, sizer_net_for
+from sizer.apps.session import Session
+from sizer.body import BodyModel
+from sizer.garments import template
 from sizer.models import SizerNet
 from sizer.sizes import SIZES
 
@@ -82,39 +81,46 @@ def recommend(
     body: BodyModel | None = None,
     net: SizerNet | None = None,
     trans: Any | None = None,
+    session: Session | None = None,
 ) -> Recommendation:
     """Recommend a size of `garment_class` for the body `betas` (S,) in
     `pose` (J, 3; default A-pose) at `trans` (3,; default 0). `garment`
     (m, 3) is the person's own garment in `size_in` (e.g. parsed from a
     scan); without one, the training data's mean garment of `size_in` on
-    this body stands in."""
+    this body stands in.
+
+    The body is skinned once and its BVH built once, whatever the number of
+    sizes: every size is predicted in one batch on that skinning and
+    measured against that BVH."""
     if fit not in FITS:
         raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
-    model = body if body is not None else default_body()
+    session = session if session is not None else Session(body)
+    model = session.body
     tpl = template(garment_class, model)
-    network = sizer_net_for(garment_class, model, net)
+    network = sizer_net_for(garment_class, session, net)
     index_in = check_size(size_in, "size_in")
-    shape = torch.tensor(check_betas(betas, model), dtype=model.template.dtype)[None]
-    joints = None if pose is None else torch.tensor(np.asarray(pose), dtype=shape.dtype)[None]
-    shift = None if trans is None else torch.tensor(np.asarray(trans), dtype=shape.dtype)[None]
-    frame = garment_frame(model, tpl, shape, joints, shift)
+    joints, shift = check_pose(pose, trans, model)
+    posed = session.posed_body(check_betas(betas, model), joints, shift)
     if garment is None:
         offsets = _typical(network, "mean_offsets")[index_in][None]
-        garment = frame.pose(offsets)[0].numpy()
-    predicted = resize_garment(
-        garment, garment_class, size_in, SIZES, shape[0].numpy(), pose, model, network, trans
-    )
-    with torch.no_grad():
-        smooth = model(shape, joints, trans=shift).vertices[0].numpy()
-    faces = model.faces.numpy()
+        garment = posed.frame(tpl).pose(offsets)[0].numpy()
+    vertices_in = np.asarray(garment, dtype=np.float32)
+    if vertices_in.shape != (tpl.num_vertices, 3):
+        raise ValueError(
+            f"garment: expected ({tpl.num_vertices}, 3) for the {garment_class} template, "
+            f"got {vertices_in.shape}"
+        )
+    predicted = resize_on(posed, network, vertices_in, index_in, range(len(SIZES)))
     fits = []
-    for size, vertices in predicted.items():
-        distances = np.asarray(signed_distances(smooth, faces, vertices), dtype=np.float64)
+    for size, vertices in zip(SIZES, predicted, strict=True):
+        # Signed distance to the closed, outward body: the mean gap is
+        # `metrics.mean_gap`'s measure, from the same distances.
+        distances = np.asarray(posed.bvh.signed_distances(vertices), dtype=np.float64)
         fits.append(
             SizeFit(
                 size=size,
                 garment=vertices,
-                mean_gap_mm=float(metrics.mean_gap(vertices, smooth, faces)),
+                mean_gap_mm=1000.0 * float(distances.mean()),
                 tight_share=float(np.mean(distances < TIGHT_MM / 1000.0)),
                 inside_share=float(np.mean(distances < 0)),
             )

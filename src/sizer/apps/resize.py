@@ -13,7 +13,8 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.apps.parse import ParsedMesh, parse_mesh
-from sizer.body import BodyModel, default_body
+from sizer.apps.session import PosedBody, Session
+from sizer.body import BodyModel
 from sizer.garments import template
 from sizer.models import ParserNet, SizerNet
 from sizer.sizes import SIZES, size_index
@@ -21,9 +22,11 @@ from sizer.sizes import SIZES, size_index
 __all__ = [
     "ResizedMesh",
     "check_betas",
+    "check_pose",
     "check_size",
     "resize_garment",
     "resize_mesh",
+    "resize_on",
     "sizer_net_for",
 ]
 
@@ -62,19 +65,49 @@ def check_betas(betas: Any, body: BodyModel) -> NDArray[np.float64]:
     return np.concatenate([array, np.zeros(body.num_betas - len(array))])
 
 
-def sizer_net_for(garment_class: str, body: BodyModel, net: SizerNet | None) -> SizerNet:
-    """`net` checked against the class, or the shipped SizerNet."""
-    from sizer.models.pretrained import load_pretrained
-
+def sizer_net_for(garment_class: str, session: Session, net: SizerNet | None) -> SizerNet:
+    """`net` checked against the class, or the session's SizerNet."""
     if net is not None:
         if net.garment_class != garment_class:
             raise ValueError(
                 f"the SizerNet given is for {net.garment_class!r}, not {garment_class!r}"
             )
         return net
-    loaded = load_pretrained("sizer", garment_class, body)
-    assert isinstance(loaded, SizerNet)
-    return loaded
+    return session.sizer_net(garment_class)
+
+
+def check_pose(pose: Any | None, trans: Any | None, body: BodyModel) -> tuple[Any, Any]:
+    """`pose` as (J, 3) and `trans` as (3,) float64 arrays (None stays None)."""
+    joints = None if pose is None else np.asarray(pose, dtype=np.float64)
+    if joints is not None and joints.shape != (body.num_joints, 3):
+        raise ValueError(f"pose: expected ({body.num_joints}, 3), got {joints.shape}")
+    shift = None if trans is None else np.asarray(trans, dtype=np.float64)
+    if shift is not None and shift.shape != (3,):
+        raise ValueError(f"trans: expected (3,), got {shift.shape}")
+    return joints, shift
+
+
+def resize_on(
+    posed: PosedBody,
+    network: SizerNet,
+    garment: NDArray[np.float32],
+    index_in: int,
+    indices_out: Sequence[int],
+) -> NDArray[np.float64]:
+    """SizerNet on a body skinned once: `garment` (m, 3) in size `index_in`
+    -> (len(indices_out), m, 3), every size in one batch."""
+    count = len(indices_out)
+    frame = posed.frame(network.template)
+    with torch.no_grad():
+        resized = network(
+            torch.from_numpy(garment)[None].expand(count, -1, -1),
+            posed.betas.float().expand(count, -1),
+            torch.full((count,), index_in),
+            torch.tensor(list(indices_out)),
+            frame=frame,
+        )
+    result: NDArray[np.float64] = resized.double().numpy()
+    return result
 
 
 def resize_garment(
@@ -87,12 +120,14 @@ def resize_garment(
     body: BodyModel | None = None,
     net: SizerNet | None = None,
     trans: Any | None = None,
+    session: Session | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """`garment` (m, 3), of class `garment_class` in `size_in` on the body
     `betas` (S,), `pose` (J, 3) (default: the A-pose) and `trans` (3,)
     (default: 0), in each size of `sizes_out`: {size: (m, 3)}. `net`
-    defaults to the shipped SizerNet."""
-    model = body if body is not None else default_body()
+    defaults to the session's (shipped) SizerNet."""
+    session = session if session is not None else Session(body)
+    model = session.body
     tpl = template(garment_class, model)
     vertices = np.asarray(garment, dtype=np.float32)
     if vertices.shape != (tpl.num_vertices, 3):
@@ -104,24 +139,11 @@ def resize_garment(
     index_in = check_size(size_in, "size_in")
     indices_out = [check_size(size, "size_out") for size in sizes_out]
     shape = check_betas(betas, model)
-    joints = np.zeros((model.num_joints, 3)) if pose is None else np.asarray(pose, dtype=np.float64)
-    if joints.shape != (model.num_joints, 3):
-        raise ValueError(f"pose: expected ({model.num_joints}, 3), got {joints.shape}")
-    shift = np.zeros(3) if trans is None else np.asarray(trans, dtype=np.float64)
-    if shift.shape != (3,):
-        raise ValueError(f"trans: expected (3,), got {shift.shape}")
-    network = sizer_net_for(garment_class, model, net)
-    count = len(indices_out)
-    with torch.no_grad():
-        resized = network(
-            torch.from_numpy(vertices)[None].expand(count, -1, -1),
-            torch.tensor(shape, dtype=torch.float32)[None].expand(count, -1),
-            torch.full((count,), index_in),
-            torch.tensor(indices_out),
-            torch.tensor(joints, dtype=torch.float32)[None].expand(count, -1, -1),
-            torch.tensor(shift, dtype=torch.float32)[None].expand(count, -1),
-        )
-    return {size: resized[i].double().numpy() for i, size in enumerate(sizes_out)}
+    joints, shift = check_pose(pose, trans, model)
+    network = sizer_net_for(garment_class, session, net)
+    posed = session.posed_body(shape, joints, shift)
+    resized = resize_on(posed, network, vertices, index_in, indices_out)
+    return {size: resized[i] for i, size in enumerate(sizes_out)}
 
 
 @dataclass
@@ -143,26 +165,23 @@ def resize_mesh(
     body: BodyModel | None = None,
     parsers: Mapping[str, ParserNet] | None = None,
     sizer_nets: Mapping[str, SizerNet] | None = None,
+    session: Session | None = None,
 ) -> ResizedMesh:
     """Parse a clothed mesh (V, 3), then resize each of its garments
     (worn in `size_in`) to every size of `sizes_out` on the parsed body
     (paper Fig. 7)."""
-    model = body if body is not None else default_body()
+    session = session if session is not None else Session(body)
     for size in (size_in, *sizes_out):
         check_size(size)
-    parsed = parse_mesh(registration, garment_classes, model, parsers)
-    garments = {
-        name: resize_garment(
-            garment,
-            name,
-            size_in,
-            sizes_out,
-            parsed.betas,
-            parsed.pose,
-            model,
-            (sizer_nets or {}).get(name),
-            parsed.trans,
+    parsed = parse_mesh(registration, garment_classes, parsers=parsers, session=session)
+    # Every garment is worn by the one parsed body: skinned once for all.
+    posed = session.posed_body(parsed.betas, parsed.pose, parsed.trans)
+    indices_out = [size_index(size) for size in sizes_out]
+    garments = {}
+    for name, garment in parsed.garments.items():
+        network = sizer_net_for(name, session, (sizer_nets or {}).get(name))
+        resized = resize_on(
+            posed, network, garment.astype(np.float32), size_index(size_in), indices_out
         )
-        for name, garment in parsed.garments.items()
-    }
+        garments[name] = {size: resized[i] for i, size in enumerate(sizes_out)}
     return ResizedMesh(parsed, garments)

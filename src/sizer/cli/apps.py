@@ -157,20 +157,28 @@ def _resize_mesh(args: argparse.Namespace) -> int:
 
 
 def _recommend(args: argparse.Namespace) -> int:
-    from sizer.apps import parse_mesh, recommend
+    from sizer.apps import Session, parse_mesh, recommend
     from sizer.body import default_body
 
     body = default_body()
+    session = Session(body)
     garment = None
     if args.mesh is not None:
         classes = [args.garment_class, *(args.also or [])]
-        parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, body)
+        parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, session=session)
         betas, pose, trans = parsed.betas, parsed.pose, parsed.trans
         garment = parsed.garments[args.garment_class]
     else:
         betas, pose, trans = _body_parameters(args, body)
     result = recommend(
-        args.garment_class, betas, pose, garment, args.size_in, args.fit, body, trans=trans
+        args.garment_class,
+        betas,
+        pose,
+        garment,
+        args.size_in,
+        args.fit,
+        trans=trans,
+        session=session,
     )
     print(f"{args.garment_class}: {result.size}")
     for reason in result.reasons:

@@ -4,6 +4,7 @@ surface (the skirt as its own mesh), and the garment function of eq. 3."""
 from sizer.garments.classes import GARMENT_CLASSES, GarmentSpec, spec
 from sizer.garments.garment import (
     GarmentFrame,
+    frame_of_skinned,
     garment_frame,
     garment_offsets,
     garment_vertices,
@@ -23,6 +24,7 @@ __all__ = [
     "GarmentFrame",
     "GarmentSpec",
     "GarmentTemplate",
+    "frame_of_skinned",
     "garment_frame",
     "garment_offsets",
     "garment_vertices",

@@ -9,10 +9,17 @@ from dataclasses import dataclass
 import torch
 
 from sizer.body import BodyModel
+from sizer.body.lbs import SkinnedBody
 from sizer.garments.template import GarmentTemplate
 from sizer.geometry import torch_gather_sum
 
-__all__ = ["GarmentFrame", "garment_frame", "garment_offsets", "garment_vertices"]
+__all__ = [
+    "GarmentFrame",
+    "frame_of_skinned",
+    "garment_frame",
+    "garment_offsets",
+    "garment_vertices",
+]
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,19 @@ class GarmentFrame:
         ).squeeze(-1)
         return unposed - self.rest
 
+    def expand(self, batch: int) -> GarmentFrame:
+        """This frame of one body (batch 1) repeated `batch` times, without
+        copying: one body wearing `batch` garments (e.g. every size)."""
+        if self.rest.shape[0] == batch:
+            return self
+        if self.rest.shape[0] != 1:
+            raise ValueError(f"a frame of {self.rest.shape[0]} bodies cannot serve {batch}")
+        return GarmentFrame(
+            self.rest.expand(batch, -1, -1),
+            self.blended.expand(batch, -1, -1, -1),
+            self.trans.expand(batch, -1),
+        )
+
 
 def garment_frame(
     body: BodyModel,
@@ -62,9 +82,22 @@ def garment_frame(
     checked against the batch and the template (named `garment_name`)."""
     template.check_body(body)
     skinned = body.skin(betas, pose, trans, batch_of=(garment,))
-    batch = skinned.vertices.shape[0]
     if garment is not None:
+        batch = skinned.vertices.shape[0]
         body._check(garment, garment_name, (batch, template.num_vertices, 3))
+    return frame_of_skinned(body, template, skinned, trans)
+
+
+def frame_of_skinned(
+    body: BodyModel,
+    template: GarmentTemplate,
+    skinned: SkinnedBody,
+    trans: torch.Tensor | None = None,
+) -> GarmentFrame:
+    """The template's `GarmentFrame` on bodies already skinned (`body.skin`
+    with the same `trans`), so that a body skinned once serves every
+    garment class and size worn on it."""
+    batch = skinned.vertices.shape[0]
     dtype, device = body.template.dtype, body.template.device
     weights = torch.tensor(template.body_barycentric, dtype=dtype, device=device)
     indices = torch.tensor(template.body_indices, device=device)

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from sizer.body import BodyModel
-from sizer.garments import GarmentTemplate, garment_frame, garment_vertices
+from sizer.garments import GarmentFrame, GarmentTemplate, garment_frame, garment_vertices
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models.features import size_one_hot, zero_linear
 
@@ -82,11 +82,13 @@ class SizerNet(nn.Module):
         size_out: torch.Tensor,
         pose: torch.Tensor | None = None,
         trans: torch.Tensor | None = None,
+        frame: GarmentFrame | None = None,
     ) -> torch.Tensor:
         """Resize `garment` (B, m, 3) on the body `betas` (B, S) from
         `size_in` to `size_out` ((B,) indices into ("S", "M", "L", "XL"));
-        `pose` (B, J, 3) and `trans` (B, 3) default to zero. Returns
-        (B, m, 3)."""
+        `pose` (B, J, 3) and `trans` (B, 3) default to zero. `frame`, the
+        template's frame on that body (batch B or 1), saves skinning it
+        again when the caller has it. Returns (B, m, 3)."""
         if garment.ndim != 3 or tuple(garment.shape[1:]) != (self.num_vertices, 3):
             raise ValueError(
                 f"garment: expected (B, {self.num_vertices}, 3) for the {self.garment_class} "
@@ -100,7 +102,10 @@ class SizerNet(nn.Module):
         for name, sizes in (("size_in", size_in), ("size_out", size_out)):
             if sizes.shape != (batch,):
                 raise ValueError(f"{name}: expected ({batch},), got {tuple(sizes.shape)}")
-        frame = garment_frame(self._body, self.template, betas, pose, trans, garment)
+        if frame is None:
+            frame = garment_frame(self._body, self.template, betas, pose, trans, garment)
+        else:
+            frame = frame.expand(batch)
         offsets_in = frame.unpose(garment).to(garment.dtype)  # (B, m, 3)
         positions = self.rest_frame.to(garment).expand(batch, -1, -1)  # (B, m, 6)
         local = self.encoder_points(torch.cat([offsets_in, positions], dim=-1))  # (B, m, H)
