@@ -122,6 +122,27 @@ def test_sample_round_trip_is_exact(tmp_path: Path) -> None:
     np.testing.assert_array_equal(arrays["garment/t-shirt"], expected["garment/t-shirt"])
 
 
+def test_a_typed_sample_holds_what_the_file_holds(tmp_path: Path) -> None:
+    entries = make_dataset(tmp_path)
+    entry = next(e for e in data.read_manifest(tmp_path).samples if e.id == entries[0].id)
+    sample = data.load_sample(tmp_path, entry)
+    arrays = data.read_sample(tmp_path, entry)
+    assert sample.entry == entry
+    assert set(sample.garments) == set(entry.garments)
+    for name in ("registration", "body", "betas", "pose", "trans"):
+        np.testing.assert_array_equal(getattr(sample, name), arrays[name])
+    for name, garment in sample.garments.items():
+        np.testing.assert_array_equal(garment, arrays[f"garment/{name}"])
+    # Without an entry (the generator's arrays), the garments are the
+    # arrays' own; a missing array is named.
+    loose = data.Sample.from_arrays(arrays)
+    assert set(loose.garments) == set(entry.garments)
+    assert loose.scan is None
+    del arrays["pose"]
+    with pytest.raises(ValueError, match=r"missing arrays \['pose'\]"):
+        data.Sample.from_arrays(arrays)
+
+
 def test_corrupt_truncated_or_missing_files_are_named(dataset_root: Path) -> None:
     target = dataset_root / "samples" / "s0_M.npz"
     raw = bytearray(target.read_bytes())

@@ -14,21 +14,22 @@ from __future__ import annotations
 
 import os
 from collections import defaultdict
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from sizer import metrics
 from sizer.baselines import LinearScaling, average_prediction, error_margin
 from sizer.body import BodyModel
-from sizer.data import SampleEntry, SizePairs, read_manifest, read_sample
+from sizer.data import SampleEntry, SizePairs, load_sample, read_manifest
 from sizer.garments import GarmentTemplate, template
 from sizer.models import SizerNet
-from sizer.sizes import SIZES
+from sizer.sizes import size_index
 
 __all__ = [
     "PARSING_METHODS",
@@ -166,6 +167,105 @@ class ResizingRow:
     scores: dict[str, tuple[float, float]]
 
 
+@dataclass(frozen=True)
+class ResizePair:
+    """One held-out resizing question: a subject's garment of one class in
+    `size_in` (`source`, (m, 3)) to be predicted in `size_out`; `others`
+    every size of that garment but the target's (what "average" may
+    see); `betas`, `pose`, `trans` the body of the input sample."""
+
+    source: NDArray[np.float64]
+    size_in: str
+    size_out: str
+    others: dict[str, NDArray[np.float64]]
+    betas: NDArray[np.float64]
+    pose: NDArray[np.float64]
+    trans: NDArray[np.float64]
+
+
+ResizePredictor = Callable[[ResizePair], "NDArray[np.float64] | None"]
+
+
+def _held_out_pairs(
+    root: Path, entries_by_outfit: Mapping[tuple[str, str], list[SampleEntry]], name: str
+) -> Iterator[tuple[ResizePair, NDArray[np.float64]]]:
+    """Every (pair, target garment) of class `name` whose target is a test
+    sample; each sample read (and checksummed) once."""
+    for (_, garment_class), entries in sorted(entries_by_outfit.items()):
+        if garment_class != name:
+            continue
+        by_size = {entry.garments[name]: entry for entry in entries}
+        if len(by_size) < 2 or all(e.split != "test" for e in by_size.values()):
+            continue
+        loaded = {size: load_sample(root, entry) for size, entry in by_size.items()}
+        garments_of = {
+            size: np.asarray(sample.garments[name], dtype=np.float64)
+            for size, sample in loaded.items()
+        }
+        for size_out, target_entry in by_size.items():
+            if target_entry.split != "test":
+                continue
+            others = {s: g for s, g in garments_of.items() if s != size_out}
+            for size_in, source in others.items():
+                body = loaded[size_in]
+                pair = ResizePair(
+                    source,
+                    size_in,
+                    size_out,
+                    others,
+                    np.asarray(body.betas, dtype=np.float64),
+                    np.asarray(body.pose, dtype=np.float64),
+                    np.asarray(body.trans, dtype=np.float64),
+                )
+                yield pair, garments_of[size_out]
+
+
+def _resizing_predictors(
+    scaling: LinearScaling | None, net: SizerNet | None
+) -> dict[str, ResizePredictor]:
+    """Table 2's methods, each a function of a pair (None: no answer for
+    that pair, e.g. linear scaling for a size step it was not fitted on)."""
+
+    def average(pair: ResizePair) -> NDArray[np.float64]:
+        return average_prediction(np.stack(list(pair.others.values())))
+
+    predictors: dict[str, ResizePredictor] = {
+        "error margin": lambda pair: error_margin(pair.source),
+        "average": average,
+    }
+    if scaling is not None:
+        fitted = scaling
+
+        def linear(pair: ResizePair) -> NDArray[np.float64] | None:
+            step = (size_index(pair.size_in), size_index(pair.size_out))
+            if step not in fitted.ratios:
+                return None
+            prediction: NDArray[np.float64] = fitted.predict(
+                pair.source, pair.size_in, pair.size_out
+            )
+            return prediction
+
+        predictors["linear scaling"] = linear
+    if net is not None:
+        network = net
+
+        def sizer_net(pair: ResizePair) -> NDArray[np.float64]:
+            with torch.no_grad():
+                resized = network(
+                    torch.tensor(pair.source, dtype=torch.float32)[None],
+                    torch.tensor(pair.betas, dtype=torch.float32)[None],
+                    torch.tensor([size_index(pair.size_in)]),
+                    torch.tensor([size_index(pair.size_out)]),
+                    torch.tensor(pair.pose, dtype=torch.float32)[None],
+                    torch.tensor(pair.trans, dtype=torch.float32)[None],
+                )
+            result: NDArray[np.float64] = resized[0].double().numpy()
+            return result
+
+        predictors["SizerNet"] = sizer_net
+    return predictors
+
+
 def resizing_table(
     root: str | os.PathLike[str],
     body: BodyModel,
@@ -189,8 +289,6 @@ def resizing_table(
     rows = []
     for name in wanted:
         tpl = template(name, body)
-        faces = tpl.faces
-        scores: dict[str, list[tuple[float, float]]] = defaultdict(list)
         scaling: LinearScaling | None = None
         training = SizePairs(root, name, split="train")
         if len(training):
@@ -201,69 +299,29 @@ def resizing_table(
                     for item in (training[i] for i in range(len(training)))
                 ),
             )
-        net = (sizer_nets or {}).get(name)
+        predictors = _resizing_predictors(scaling, (sizer_nets or {}).get(name))
+        scores: dict[str, list[tuple[float, float]]] = defaultdict(list)
         count = 0
-        for (_, garment_class), entries in sorted(outfits.items()):
-            if garment_class != name:
-                continue
-            by_size = {entry.garments[name]: entry for entry in entries}
-            if len(by_size) < 2 or all(e.split != "test" for e in by_size.values()):
-                continue
-            # Each sample once (read and checksummed), whatever pairs it is in.
-            loaded = {size: read_sample(root, entry) for size, entry in by_size.items()}
-            garments_of = {
-                size: np.asarray(arrays[f"garment/{name}"], dtype=np.float64)
-                for size, arrays in loaded.items()
-            }
-            for size_out, target_entry in by_size.items():
-                if target_entry.split != "test":
-                    continue
-                target = garments_of[size_out]
-                others = {s: g for s, g in garments_of.items() if s != size_out}
-                average = average_prediction(np.stack(list(others.values())))
-                for size_in, source in others.items():
-                    predictions = {
-                        "error margin": error_margin(source),
-                        "average": average,
-                    }
-                    if scaling is not None and (
-                        (SIZES.index(size_in), SIZES.index(size_out)) in scaling.ratios
-                    ):
-                        predictions["linear scaling"] = scaling.predict(source, size_in, size_out)
-                    if net is not None:
-                        arrays = loaded[size_in]
-                        with torch.no_grad():
-                            resized = net(
-                                torch.tensor(source, dtype=torch.float32)[None],
-                                torch.tensor(arrays["betas"], dtype=torch.float32)[None],
-                                torch.tensor([SIZES.index(size_in)]),
-                                torch.tensor([SIZES.index(size_out)]),
-                                torch.tensor(arrays["pose"], dtype=torch.float32)[None],
-                                torch.tensor(arrays["trans"], dtype=torch.float32)[None],
-                            )
-                        predictions["SizerNet"] = resized[0].double().numpy()
-                    for method, prediction in predictions.items():
-                        scores[method].append(
-                            (
-                                float(metrics.v_err(prediction, target)),
-                                float(metrics.a_err(prediction, target, faces)),
-                            )
+        for pair, target in _held_out_pairs(root, outfits, name):
+            for method, predict in predictors.items():
+                prediction = predict(pair)
+                if prediction is not None:
+                    scores[method].append(
+                        (
+                            float(metrics.v_err(prediction, target)),
+                            float(metrics.a_err(prediction, target, tpl.faces)),
                         )
-                    count += 1
+                    )
+            count += 1
         if count:
-            rows.append(
-                ResizingRow(
-                    name,
-                    count,
-                    {
-                        method: (
-                            float(np.mean([v for v, _ in values])),
-                            float(np.mean([a for _, a in values])),
-                        )
-                        for method, values in scores.items()
-                    },
+            means = {
+                method: (
+                    float(np.mean([v for v, _ in values])),
+                    float(np.mean([a for _, a in values])),
                 )
-            )
+                for method, values in scores.items()
+            }
+            rows.append(ResizingRow(name, count, means))
     return rows
 
 

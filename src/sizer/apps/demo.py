@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -23,16 +23,28 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from sizer import io, metrics
-from sizer.apps.recommend import recommend
+from sizer.apps.parse import ParsedMesh
+from sizer.apps.recommend import Recommendation, recommend
 from sizer.apps.resize import resize_garment, resize_mesh
 from sizer.apps.session import Session
-from sizer.body import default_body
+from sizer.body import BodyModel, default_body
+from sizer.data.store import Sample
 from sizer.garments import template
 from sizer.sizes import SIZES
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer
 from sizer.viz import Layer, render, save_heatmap, save_views
 
-__all__ = ["DEMO_OUTFIT", "DemoResult", "run_demo"]
+__all__ = [
+    "DEMO_OUTFIT",
+    "DemoResult",
+    "DemoRun",
+    "compute_demo",
+    "demo_summary",
+    "run_demo",
+    "write_meshes",
+    "write_renders",
+    "write_viewer_page",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -51,13 +63,45 @@ class DemoResult:
     seconds: dict[str, float]
 
 
+@dataclass
+class DemoRun:
+    """What the demo computed, before anything is written.
+
+    Attributes:
+        seed: the subject's shape seed; betas (S,) its shape.
+        outfit: the garment classes; sizes: the sizes draped and predicted.
+        draped: size -> the draped sample, the ground truth.
+        parsed: the parse of the size-M registration.
+        resized: class -> size -> the parsed garment resized by SizerNet.
+        from_truth: class -> size -> the draped M garment resized.
+        advice: class -> the size recommendation on the parsed body.
+        seconds: stage -> seconds.
+    """
+
+    seed: int
+    outfit: list[str]
+    sizes: list[str]
+    betas: NDArray[np.float64]
+    draped: dict[str, Sample]
+    parsed: ParsedMesh
+    resized: dict[str, dict[str, NDArray[np.float64]]]
+    from_truth: dict[str, dict[str, NDArray[np.float64]]]
+    advice: dict[str, Recommendation]
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def registration(self) -> NDArray[Any]:
+        """The size-M mesh the demo parses."""
+        return self.draped["M"].registration
+
+
 def _drape_every_size(
     body: Any,
     betas: NDArray[np.float64],
     seed: int,
     outfit: Sequence[str],
     sizes: Sequence[str],
-) -> dict[str, dict[str, NDArray[Any]]]:
+) -> dict[str, Sample]:
     from tqdm import tqdm
 
     from sizer.data.synth import Outfit, dress
@@ -65,9 +109,8 @@ def _drape_every_size(
     pose = np.zeros((body.num_joints, 3))
     draped = {}
     for size in tqdm(sizes, desc="draping the subject", unit="size"):
-        draped[size], _ = dress(
-            body, Outfit("demo", betas, pose, dict.fromkeys(outfit, size), seed)
-        )
+        arrays, _ = dress(body, Outfit("demo", betas, pose, dict.fromkeys(outfit, size), seed))
+        draped[size] = Sample.from_arrays(arrays)
     return draped
 
 
@@ -78,39 +121,29 @@ def _errors(predicted: NDArray[np.float64], target: NDArray[Any], faces: Any) ->
     )
 
 
-def run_demo(
-    out: str | Path,
+def compute_demo(
     seed: int = 7,
     outfit: Sequence[str] = DEMO_OUTFIT,
     sizes: Sequence[str] = SIZES,
-) -> DemoResult:
-    """Run the demo into `out` (created if missing); see the module
-    docstring. `seed` picks the subject's shape, `outfit` the garments
-    (one upper, one lower; shipped weights needed), `sizes` the sizes
-    draped and predicted (M, the parsed one, always among them)."""
-    sizes = [size for size in SIZES if size in {*sizes, "M"}]
-    folder = Path(out)
-    (folder / "meshes").mkdir(parents=True, exist_ok=True)
+    session: Session | None = None,
+) -> DemoRun:
+    """Drape the subject in every size, parse the size-M mesh, resize and
+    recommend (see the module docstring); nothing is written."""
+    session = session if session is not None else Session()
+    body = session.body
+    chosen = [size for size in SIZES if size in {*sizes, "M"}]
     seconds: dict[str, float] = {}
-    body = default_body()
-    faces = body.faces.numpy()
     betas = body.sample_betas(1, seed=seed)[0].double().numpy()
 
     started = time.perf_counter()
-    draped = _drape_every_size(body, betas, seed, outfit, sizes)
-    seconds[f"drape (ground truth, {len(sizes)} sizes)"] = time.perf_counter() - started
-    registration = draped["M"]["registration"]
-    templates = {name: template(name, body) for name in outfit}
+    draped = _drape_every_size(body, betas, seed, outfit, chosen)
+    seconds[f"drape (ground truth, {len(chosen)} sizes)"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    # One session: each network loads once, each body is skinned once.
-    session = Session(body)
-    resized_mesh = resize_mesh(registration, outfit, sizes, "M", session=session)
-    parsed, resized = resized_mesh.parsed, resized_mesh.garments
+    resized_mesh = resize_mesh(draped["M"].registration, outfit, chosen, "M", session=session)
+    parsed = resized_mesh.parsed
     from_truth = {
-        name: resize_garment(
-            draped["M"][f"garment/{name}"], name, "M", sizes, betas, session=session
-        )
+        name: resize_garment(draped["M"].garments[name], name, "M", chosen, betas, session=session)
         for name in outfit
     }
     advice = {
@@ -118,58 +151,91 @@ def run_demo(
         for name in outfit
     }
     seconds["parse, resize, recommend"] = time.perf_counter() - started
+    return DemoRun(
+        seed,
+        list(outfit),
+        chosen,
+        betas,
+        draped,
+        parsed,
+        resized_mesh.garments,
+        from_truth,
+        advice,
+        seconds,
+    )
 
-    started = time.perf_counter()
+
+def write_meshes(run: DemoRun, folder: Path, body: BodyModel) -> None:
+    """OBJs: the input, the parsed body and garments, every resized and
+    draped size, under `folder/meshes`."""
     mesh_dir = folder / "meshes"
-    io.save_mesh(mesh_dir / "input.obj", registration, faces)
-    io.save_mesh(mesh_dir / "body.obj", parsed.body, faces)
-    io.save_mesh(mesh_dir / "smooth_body.obj", parsed.smooth_body, faces)
-    for name, tpl in templates.items():
-        io.save_mesh(mesh_dir / f"{name}.obj", parsed.garments[name], tpl.faces)
-        for size in sizes:
-            io.save_mesh(mesh_dir / f"{name}-{size}.obj", resized[name][size], tpl.faces)
+    mesh_dir.mkdir(parents=True, exist_ok=True)
+    faces = body.faces.numpy()
+    io.save_mesh(mesh_dir / "input.obj", run.registration, faces)
+    io.save_mesh(mesh_dir / "body.obj", run.parsed.body, faces)
+    io.save_mesh(mesh_dir / "smooth_body.obj", run.parsed.smooth_body, faces)
+    for name in run.outfit:
+        tpl = template(name, body)
+        io.save_mesh(mesh_dir / f"{name}.obj", run.parsed.garments[name], tpl.faces)
+        for size in run.sizes:
+            io.save_mesh(mesh_dir / f"{name}-{size}.obj", run.resized[name][size], tpl.faces)
             io.save_mesh(
-                mesh_dir / f"{name}-{size}-draped.obj", draped[size][f"garment/{name}"], tpl.faces
+                mesh_dir / f"{name}-{size}-draped.obj",
+                run.draped[size].garments[name],
+                tpl.faces,
             )
 
-    def outfit_layers(garments: dict[str, NDArray[Any]], under: NDArray[Any]) -> list[Layer]:
-        layers = [Layer(under, faces, SKIN)]
-        for name in sorted(garments, key=lambda n: templates[n].layer == "upper"):
-            tpl = templates[name]
-            layers.append(Layer(garments[name], tpl.faces, COLOURS[tpl.layer], inflate=0.002))
-        return layers
 
-    save_views(folder / "input.png", [Layer(registration, faces, (0.75, 0.75, 0.75))])
-    save_views(folder / "parsed.png", outfit_layers(parsed.garments, parsed.body))
+def _outfit_layers(
+    garments: dict[str, NDArray[Any]], under: NDArray[Any], body: BodyModel
+) -> list[Layer]:
+    layers = [Layer(under, body.faces.numpy(), SKIN)]
+    templates = {name: template(name, body) for name in garments}
+    for name in sorted(garments, key=lambda n: templates[n].layer == "upper"):
+        tpl = templates[name]
+        layers.append(Layer(garments[name], tpl.faces, COLOURS[tpl.layer], inflate=0.002))
+    return layers
+
+
+def _change_mm(run: DemoRun, name: str) -> NDArray[np.float64]:
+    """Per-vertex displacement (mm) of a resized garment, smallest size to largest."""
+    smallest, largest = run.resized[name][run.sizes[0]], run.resized[name][run.sizes[-1]]
+    change: NDArray[np.float64] = 1000.0 * np.linalg.norm(largest - smallest, axis=1)
+    return change
+
+
+def write_renders(run: DemoRun, folder: Path, body: BodyModel) -> None:
+    """PNGs: the input, the parse, each size and a strip of them, and per
+    class a heat map of the change across sizes and of the parsing error."""
+    faces = body.faces.numpy()
+    parsed = run.parsed
+    save_views(folder / "input.png", [Layer(run.registration, faces, (0.75, 0.75, 0.75))])
+    save_views(folder / "parsed.png", _outfit_layers(parsed.garments, parsed.body, body))
     strip = []
-    for size in sizes:
-        garments = {name: resized[name][size] for name in outfit}
-        layers = outfit_layers(garments, parsed.body)
+    for size in run.sizes:
+        garments = {name: run.resized[name][size] for name in run.outfit}
+        layers = _outfit_layers(garments, parsed.body, body)
         save_views(folder / f"resized-{size}.png", layers, ("front",))
         strip.append(render(layers, "front", 384))
     sheet = Image.new("RGB", (384 * len(strip), 384), (255, 255, 255))
-    for index, (size, image) in enumerate(zip(sizes, strip, strict=True)):
+    for index, (size, image) in enumerate(zip(run.sizes, strip, strict=True)):
         ImageDraw.Draw(image).text((12, 12), size, fill=(0, 0, 0))
         sheet.paste(image, (384 * index, 0))
     sheet.save(folder / "sizes.png")
-    viewer_layers = [
-        ViewerLayer("input (size M)", registration, faces, (0.75, 0.75, 0.75)),
-        ViewerLayer("parsed body", parsed.body, faces, SKIN),
-    ]
-    for name, tpl in templates.items():
-        change = 1000.0 * np.linalg.norm(resized[name][sizes[-1]] - resized[name][sizes[0]], axis=1)
-        top = float(np.percentile(change, 99))
+    for name in run.outfit:
+        tpl = template(name, body)
+        change = _change_mm(run, name)
         save_heatmap(
             folder / f"heatmap-{name}.png",
-            resized[name][sizes[-1]],
+            run.resized[name][run.sizes[-1]],
             tpl.faces,
             change,
-            f"{name}: vertex displacement {sizes[0]} to {sizes[-1]} (mm)",
-            vmax=top,
+            f"{name}: vertex displacement {run.sizes[0]} to {run.sizes[-1]} (mm)",
+            vmax=float(np.percentile(change, 99)),
             context=[Layer(parsed.body, faces, SKIN)],
         )
         error = 1000.0 * np.linalg.norm(
-            parsed.garments[name] - draped["M"][f"garment/{name}"], axis=1
+            parsed.garments[name] - run.draped["M"].garments[name], axis=1
         )
         save_heatmap(
             folder / f"parse-error-{name}.png",
@@ -180,31 +246,46 @@ def run_demo(
             vmax=float(np.percentile(error, 99)),
             context=[Layer(parsed.body, faces, SKIN)],
         )
-        viewer_layers.append(
-            ViewerLayer(f"{name} parsed", parsed.garments[name], tpl.faces, COLOURS[tpl.layer])
-        )
-        for size in sizes:
-            viewer_layers.append(
-                ViewerLayer(f"{name} {size}", resized[name][size], tpl.faces, COLOURS[tpl.layer])
-            )
-        viewer_layers.append(
+
+
+def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
+    """`viewer.html`: every mesh, interactive, self-contained."""
+    faces = body.faces.numpy()
+    layers = [
+        ViewerLayer("input (size M)", run.registration, faces, (0.75, 0.75, 0.75)),
+        ViewerLayer("parsed body", run.parsed.body, faces, SKIN),
+    ]
+    for name in run.outfit:
+        tpl = template(name, body)
+        colour = COLOURS[tpl.layer]
+        layers.append(ViewerLayer(f"{name} parsed", run.parsed.garments[name], tpl.faces, colour))
+        for size in run.sizes:
+            layers.append(ViewerLayer(f"{name} {size}", run.resized[name][size], tpl.faces, colour))
+        change = _change_mm(run, name)
+        top = float(np.percentile(change, 99))
+        layers.append(
             ViewerLayer(
-                f"{name} {sizes[0]} to {sizes[-1]} change",
-                resized[name][sizes[-1]],
+                f"{name} {run.sizes[0]} to {run.sizes[-1]} change",
+                run.resized[name][run.sizes[-1]],
                 tpl.faces,
                 heat_colors(change, top),
                 legend=f"0 to {top:.0f} mm",
             )
         )
-    write_viewer(folder / "viewer.html", viewer_layers, title="sizer demo")
-    seconds["write meshes, renders, viewer"] = time.perf_counter() - started
+    write_viewer(folder / "viewer.html", layers, title="sizer demo")
 
+
+def demo_summary(run: DemoRun, body: BodyModel) -> str:
+    """The Markdown summary: errors against the draped sizes, the
+    recommendations, the files and the time of each stage."""
+    faces = body.faces.numpy()
+    sizes = run.sizes
     lines = [
         "# sizer demo",
         "",
-        f"A new subject (shape seed {seed}) in a {' and '.join(outfit)}, draped in every "
-        "size with the cloth simulator; the size-M mesh is parsed by the shipped networks and "
-        "its garments are resized by SizerNet to every size. Errors are against the draped "
+        f"A new subject (shape seed {run.seed}) in a {' and '.join(run.outfit)}, draped in "
+        "every size with the cloth simulator; the size-M mesh is parsed by the shipped networks "
+        "and its garments are resized by SizerNet to every size. Errors are against the draped "
         "garments (V_err | A_err).",
         "",
         "## Parsing the size-M mesh",
@@ -212,10 +293,11 @@ def run_demo(
         "| layer | V_err | A_err |",
         "|---|---:|---:|",
     ]
-    for name, tpl in templates.items():
-        truth = draped["M"][f"garment/{name}"]
-        lines.append(f"| {name} | {_errors(parsed.garments[name], truth, tpl.faces)} |")
-    lines.append(f"| body | {_errors(parsed.body, draped['M']['body'], faces)} |")
+    for name in run.outfit:
+        tpl = template(name, body)
+        truth = run.draped["M"].garments[name]
+        lines.append(f"| {name} | {_errors(run.parsed.garments[name], truth, tpl.faces)} |")
+    lines.append(f"| body | {_errors(run.parsed.body, run.draped['M'].body, faces)} |")
     lines += [
         "",
         "## Resizing from M",
@@ -224,15 +306,16 @@ def run_demo(
         "| from the draped M garment: V_err | A_err |",
         "|---|---|---:|---:|---:|---:|",
     ]
-    for name, tpl in templates.items():
+    for name in run.outfit:
+        tpl = template(name, body)
         for size in sizes:
-            truth = draped[size][f"garment/{name}"]
+            truth = run.draped[size].garments[name]
             lines.append(
-                f"| {name} | {size} | {_errors(resized[name][size], truth, tpl.faces)} | "
-                f"{_errors(from_truth[name][size], truth, tpl.faces)} |"
+                f"| {name} | {size} | {_errors(run.resized[name][size], truth, tpl.faces)} | "
+                f"{_errors(run.from_truth[name][size], truth, tpl.faces)} |"
             )
     lines += ["", "## Size recommendation (regular fit, on the parsed body)", ""]
-    for name, result in advice.items():
+    for name, result in run.advice.items():
         lines.append(f"- **{name}: {result.size}**")
         lines += [f"  - {reason}" for reason in result.reasons]
     lines += ["", "## Files", ""]
@@ -246,7 +329,29 @@ def run_demo(
         "## Time (seconds)",
         "",
     ]
-    lines += [f"- {stage}: {value:.1f}" for stage, value in seconds.items()]
-    summary = "\n".join(lines) + "\n"
+    lines += [f"- {stage}: {value:.1f}" for stage, value in run.seconds.items()]
+    return "\n".join(lines) + "\n"
+
+
+def run_demo(
+    out: str | Path,
+    seed: int = 7,
+    outfit: Sequence[str] = DEMO_OUTFIT,
+    sizes: Sequence[str] = SIZES,
+) -> DemoResult:
+    """Run the demo into `out` (created if missing): `compute_demo`, then
+    the writers. `seed` picks the subject's shape, `outfit` the garments
+    (one upper, one lower; shipped weights needed), `sizes` the sizes
+    draped and predicted (M, the parsed one, always among them)."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    session = Session(default_body())
+    run = compute_demo(seed, outfit, sizes, session)
+    started = time.perf_counter()
+    write_meshes(run, folder, session.body)
+    write_renders(run, folder, session.body)
+    write_viewer_page(run, folder, session.body)
+    run.seconds["write meshes, renders, viewer"] = time.perf_counter() - started
+    summary = demo_summary(run, session.body)
     (folder / "summary.md").write_text(summary)
-    return DemoResult(folder, summary, seconds)
+    return DemoResult(folder, summary, run.seconds)

@@ -109,7 +109,7 @@ def _eval(args: argparse.Namespace) -> int:
         resizing_table,
     )
 
-    model = body.load("default")
+    model = body.default_body()
     nets = _eval_networks(args, model)
     args.out.mkdir(parents=True, exist_ok=True)
     written = []

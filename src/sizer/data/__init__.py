@@ -14,7 +14,9 @@ from sizer.data.sizer_files import (
 )
 from sizer.data.store import (
     Manifest,
+    Sample,
     SampleEntry,
+    load_sample,
     read_manifest,
     read_sample,
     write_manifest,
@@ -26,6 +28,7 @@ __all__ = [
     "DataCard",
     "Manifest",
     "ParserArrays",
+    "Sample",
     "SampleEntry",
     "SizePairs",
     "SizerDataset",
@@ -34,6 +37,7 @@ __all__ = [
     "data_card",
     "load_parser_arrays",
     "load_registrations",
+    "load_sample",
     "load_scan",
     "load_size_pairs",
     "read_manifest",

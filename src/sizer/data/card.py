@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sizer.data.store import read_manifest, read_sample, read_timings
+from sizer.data.store import load_sample, read_manifest, read_timings
 from sizer.sizes import SIZES
 
 __all__ = ["DataCard", "data_card"]
@@ -201,19 +201,19 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
     fits: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
     registration: dict[str, list[tuple[float, float]]] = defaultdict(list)
     for entry in manifest.samples:
-        arrays = read_sample(root, entry)
-        if "stats" not in arrays:
+        sample = load_sample(root, entry)
+        if "stats" not in sample.arrays:
             raise ValueError(f"{root / entry.file}: no `stats` (not made by sizer data synth)")
         outfit = tuple(sorted(entry.garments))
-        for stats in json.loads(str(arrays["stats"])):
+        for stats in json.loads(str(sample.arrays["stats"])):
             name, size = stats["garment_class"], stats["size"]
             counts[name][size] += 1
             gaps[name][size].append(stats["mean_gap"])
             areas[(entry.subject, outfit, name)][size] = stats["area"]
-            shapes[(entry.subject, outfit, name)][size] = arrays[f"garment/{name}"]
+            shapes[(entry.subject, outfit, name)][size] = sample.garments[name]
             inside += stats["fixed"]
             # v2 repairs the raw drape, v1 the garment in template topology.
-            vertices += stats.get("drape_vertices", len(arrays[f"garment/{name}"]))
+            vertices += stats.get("drape_vertices", len(sample.garments[name]))
             if "fit" in stats:
                 fits[name][size].append(_flat_fit(stats["fit"]))
                 registration[name].append(

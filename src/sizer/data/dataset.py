@@ -11,9 +11,9 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from sizer.data.store import SPLITS, Manifest, SampleEntry, read_manifest, read_sample
+from sizer.data.store import SPLITS, Manifest, Sample, SampleEntry, load_sample, read_manifest
 from sizer.garments import GARMENT_CLASSES
-from sizer.sizes import SIZES, size_index
+from sizer.sizes import size_index
 
 __all__ = ["SizePairs", "SizerDataset"]
 
@@ -37,11 +37,11 @@ class _Samples:
         self.manifest: Manifest = read_manifest(self.root)
         self._verified: set[str] = set()
 
-    def arrays(self, entry: SampleEntry) -> dict[str, np.ndarray]:
+    def sample(self, entry: SampleEntry) -> Sample:
         verify = entry.file not in self._verified
-        arrays = read_sample(self.root, entry, verify=verify)
+        sample = load_sample(self.root, entry, verify=verify)
         self._verified.add(entry.file)
-        return arrays
+        return sample
 
 
 def _tensor(array: np.ndarray) -> torch.Tensor:
@@ -99,19 +99,21 @@ class SizerDataset(Dataset[dict[str, Any]]):
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         entry = self.entries[index]
-        arrays = self._samples.arrays(entry)
+        sample = self._samples.sample(entry)
         item: dict[str, Any] = {
-            key: _tensor(arrays[key]) for key in ("registration", "body", "betas", "pose", "trans")
+            "registration": _tensor(sample.registration),
+            "body": _tensor(sample.body),
+            "betas": _tensor(sample.betas),
+            "pose": _tensor(sample.pose),
+            "trans": _tensor(sample.trans),
+            "garments": {name: _tensor(garment) for name, garment in sample.garments.items()},
+            "garment_classes": list(entry.garments),
+            "sizes": dict(entry.garments),
+            "subject": entry.subject,
         }
-        item["garments"] = {name: _tensor(arrays[f"garment/{name}"]) for name in entry.garments}
-        item["garment_classes"] = list(entry.garments)
-        item["sizes"] = dict(entry.garments)
-        item["subject"] = entry.subject
-        if "scan/vertices" in arrays:
-            item["scan"] = (
-                _tensor(arrays["scan/vertices"]),
-                torch.from_numpy(np.array(arrays["scan/faces"])),
-            )
+        if sample.scan is not None:
+            vertices, faces = sample.scan
+            item["scan"] = (_tensor(vertices), torch.from_numpy(np.array(faces)))
         return item
 
 
@@ -146,15 +148,15 @@ class SizePairs(Dataset[dict[str, Any]]):
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         first, second = self.pairs[index]
-        source, target = self._samples.arrays(first), self._samples.arrays(second)
-        key = f"garment/{self.garment_class}"
+        source, target = self._samples.sample(first), self._samples.sample(second)
+        name = self.garment_class
         return {
-            "garment_in": _tensor(source[key]),
-            "garment_out": _tensor(target[key]),
-            "size_in": SIZES.index(first.garments[self.garment_class]),
-            "size_out": SIZES.index(second.garments[self.garment_class]),
-            "betas": _tensor(source["betas"]),
-            "pose": _tensor(source["pose"]),
-            "trans": _tensor(source["trans"]),
+            "garment_in": _tensor(source.garments[name]),
+            "garment_out": _tensor(target.garments[name]),
+            "size_in": size_index(first.garments[name]),
+            "size_out": size_index(second.garments[name]),
+            "betas": _tensor(source.betas),
+            "pose": _tensor(source.pose),
+            "trans": _tensor(source.trans),
             "subject": first.subject,
         }

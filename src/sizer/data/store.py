@@ -45,8 +45,10 @@ __all__ = [
     "FORMAT",
     "VERSION",
     "Manifest",
+    "Sample",
     "SampleEntry",
     "Timings",
+    "load_sample",
     "open_sample",
     "read_manifest",
     "read_sample",
@@ -59,6 +61,7 @@ __all__ = [
 FORMAT = "sizer-dataset"
 VERSION = 1
 SPLITS = ("train", "test")
+REQUIRED = ("registration", "body", "betas", "pose", "trans")  # every sample has these
 
 
 @dataclass(frozen=True)
@@ -125,9 +128,7 @@ def write_sample(
     """Write one sample file atomically; returns its path. `arrays` holds
     `registration`, `body`, `betas`, `pose`, `trans`, `garment/<class>` for
     each of `entry.garments`, and optionally `scan/vertices`, `scan/faces`."""
-    missing = [
-        key for key in ("registration", "body", "betas", "pose", "trans") if key not in arrays
-    ]
+    missing = [key for key in REQUIRED if key not in arrays]
     missing += [f"garment/{name}" for name in entry.garments if f"garment/{name}" not in arrays]
     if missing:
         raise ValueError(f"sample {entry.id}: missing arrays {missing}")
@@ -148,6 +149,68 @@ def write_sample(
 
     _atomic_replace(path, write)
     return path
+
+
+@dataclass(frozen=True, eq=False)
+class Sample:
+    """One sample, typed: what every reader of the format (the datasets,
+    the evaluation, the data card, the demo) takes from it.
+
+    Attributes:
+        registration: (V, 3) `M(β, θ, D)`, the clothed single-mesh registration.
+        body: (V, 3) the body under the clothing.
+        betas: (S,), pose: (J, 3), trans: (3,) its SMPL parameters.
+        garments: class -> (m_g, 3) each garment in its template's topology.
+        scan: the scan-like mesh (vertices (N, 3), faces (F, 3)), if stored.
+        entry: its manifest entry (None for a sample not read from a dataset).
+        arrays: every array as stored (raw drapes, stats, ...), by key.
+    """
+
+    registration: NDArray[Any]
+    body: NDArray[Any]
+    betas: NDArray[Any]
+    pose: NDArray[Any]
+    trans: NDArray[Any]
+    garments: dict[str, NDArray[Any]]
+    scan: tuple[NDArray[Any], NDArray[Any]] | None
+    entry: SampleEntry | None
+    arrays: dict[str, NDArray[Any]] = field(repr=False)
+
+    @classmethod
+    def from_arrays(
+        cls, arrays: dict[str, NDArray[Any]], entry: SampleEntry | None = None
+    ) -> Sample:
+        """The sample of a file's (or the generator's) arrays; the garments
+        are the entry's, or every `garment/<class>` array without one."""
+        names = (
+            list(entry.garments)
+            if entry is not None
+            else [key.removeprefix("garment/") for key in arrays if key.startswith("garment/")]
+        )
+        missing = [key for key in REQUIRED if key not in arrays]
+        missing += [f"garment/{name}" for name in names if f"garment/{name}" not in arrays]
+        if missing:
+            where = f"sample {entry.id}" if entry is not None else "sample"
+            raise ValueError(f"{where}: missing arrays {missing}")
+        scan = None
+        if "scan/vertices" in arrays and "scan/faces" in arrays:
+            scan = (arrays["scan/vertices"], arrays["scan/faces"])
+        return cls(
+            registration=arrays["registration"],
+            body=arrays["body"],
+            betas=arrays["betas"],
+            pose=arrays["pose"],
+            trans=arrays["trans"],
+            garments={name: arrays[f"garment/{name}"] for name in names},
+            scan=scan,
+            entry=entry,
+            arrays=arrays,
+        )
+
+
+def load_sample(root: str | os.PathLike[str], entry: SampleEntry, verify: bool = True) -> Sample:
+    """One sample of a dataset, typed (`read_sample` gives its raw arrays)."""
+    return Sample.from_arrays(read_sample(root, entry, verify), entry)
 
 
 def read_sample(

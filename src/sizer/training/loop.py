@@ -220,6 +220,7 @@ def train(config: TrainConfig, resume: bool = False) -> TrainResult:
 
     env = _setup(config)
     torch.manual_seed(config.seed)
+    # Its own copy, not the shared default_body(): it moves to the device.
     body = body_models.load("default").to(env.device)
     task = make_task(config, body)
     network = task.build_model().to(env.device)

@@ -277,7 +277,7 @@ def _start_worker(parent: int) -> None:
     from sizer import body
 
     torch.set_num_threads(1)
-    _WORKER["body"] = body.load("default")
+    _WORKER["body"] = body.default_body()
 
 
 Made = tuple[str, float, str | None]  # sample id, wall time, why it failed (None: written)
@@ -377,7 +377,7 @@ def synthesize(
     # Temporary files of a killed run (never renamed into place); those of a
     # shard running beside this one stay.
     remove_stale(root / "samples")
-    model = body.load("default")
+    model = body.default_body()
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
     failed = read_timings(root).failed
