@@ -226,3 +226,20 @@ def test_binary_ply_vertex_with_a_list_property(tmp_path: Path) -> None:
     header = ["element vertex 4", *XYZ, "property list uchar int tags"]
     mesh = load_mesh(write(tmp_path / "l.ply", ply_bytes(header, rows)))
     np.testing.assert_array_equal(mesh.vertices, TRIANGLE_XYZ)
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply"])
+def test_the_largest_floats_round_trip_in_text(tmp_path: Path, suffix: str) -> None:
+    """float32's extremes, printed as their shortest decimals (which lie just
+    past them), read back as themselves (found by the round-trip test)."""
+    top = np.finfo(np.float32)
+    vertices = np.array([[top.max, top.min, top.tiny], [0, 1, 0], [0, 0, 1]], dtype=np.float32)
+    normals = np.full((3, 3), top.max, dtype=np.float32)
+    path = tmp_path / f"extremes{suffix}"
+    save_mesh(
+        path, Mesh(vertices, np.array([[0, 1, 2]], dtype=np.int32), normals=normals), binary=False
+    )
+    loaded = load_mesh(path)
+    np.testing.assert_array_equal(loaded.vertices.view(np.uint32), vertices.view(np.uint32))
+    if loaded.normals is not None:  # OBJ normals are re-derived per vertex
+        assert np.all(np.isfinite(loaded.normals))

@@ -76,7 +76,9 @@ impl Scalar {
             Scalar::U16 => (0.0, u16::MAX as f64),
             Scalar::I32 => (i32::MIN as f64, i32::MAX as f64),
             Scalar::U32 => (0.0, u32::MAX as f64),
-            Scalar::F32 => return value.abs() <= f32::MAX as f64,
+            // The shortest decimal of f32::MAX (3.4028235e38, what writers
+            // print) lies above it and rounds back: what matters is the rounding.
+            Scalar::F32 => return (value as f32).is_finite(),
             Scalar::F64 => return true,
         };
         value.fract() == 0.0 && (low..=high).contains(&value)
@@ -322,6 +324,19 @@ mod tests {
             error.starts_with("t.ply:11:") && error.contains("uchar"),
             "{error}"
         );
+        // The extremes of float as a writer prints them round-trip exactly;
+        // one step past them does not fit.
+        let extremes = format!(
+            "ply\nformat ascii 1.0\nelement vertex 1\n{XYZ}end_header\n{} {} {}\n",
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE
+        );
+        let mesh = parse_ply(extremes.as_bytes(), "x.ply").unwrap();
+        assert_eq!(mesh.vertices[0], [f32::MAX, f32::MIN, f32::MIN_POSITIVE]);
+        let past = format!("ply\nformat ascii 1.0\nelement vertex 1\n{XYZ}end_header\n1e39 0 0\n");
+        let error = parse_ply(past.as_bytes(), "p.ply").unwrap_err().to_string();
+        assert!(error.contains("does not fit"), "{error}");
         let mut mesh = sample();
         mesh.normals = Some(vec![[f32::NAN, 0.0, 1.0]; 4]);
         let bytes = write_ply(&mesh, PlyFormat::BinaryLittleEndian);
