@@ -76,14 +76,33 @@ def test_training_lowers_the_loss(
 
 def test_parser_schedule_goes_from_the_cut_out_to_the_softmax() -> None:
     from sizer import body
-    from sizer.training.tasks import ParserTask
+    from sizer.training.tasks import (
+        BodyParserTask,
+        FCParserTask,
+        GarmentParserTask,
+        ParserTask,
+        make_task,
+    )
 
     config = load_config(
         task="parser", data="d", out="o", garment_class="t-shirt", warmup_steps=3, ramp_steps=4
     )
-    task = ParserTask(config, body.load("default"))
+    task = make_task(config, body.load("default"))
+    assert isinstance(task, GarmentParserTask)
     mixes = [task.mix_at(step) for step in range(9)]
     assert mixes == [0.0, 0.0, 0.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]
+    # One task per network: the FC baseline has no mix to schedule.
+    fc = make_task(
+        load_config(
+            task="parser", data="d", out="o", garment_class="t-shirt", model={"arch": "fc"}
+        ),
+        body.load("default"),
+    )
+    assert isinstance(fc, FCParserTask)
+    assert not fc.uses_mix
+    body_config = load_config(task="parser", data="d", out="o", garment_class="body")
+    assert isinstance(make_task(body_config, body.load("default")), BodyParserTask)
+    assert issubclass(BodyParserTask, ParserTask)
 
 
 def test_body_network_trains_on_the_regressors_smooth_body(
@@ -128,14 +147,14 @@ def test_body_truth_term_is_the_l1_to_the_true_body(tiny_dataset: Path) -> None:
     from torch.utils.data import default_collate
 
     from sizer import body
-    from sizer.training.tasks import ParserTask
+    from sizer.training.tasks import make_task
 
     # Only "truth" weighs: the loss is eq. 9 against the body under the cloth.
     weights = {"vertex": 0.0, "under": 0.0, "w": 0.0, "soft": 0.0, "truth": 1.0}
     config = load_config(
         task="parser", data=str(tiny_dataset), out="o", garment_class="body", weights=weights
     )
-    task = ParserTask(config, body.load("default"))
+    task = make_task(config, body.load("default"))
     model = task.build_model()
     items = task.dataset("train")
     batch = default_collate([items[0], items[1]])

@@ -22,13 +22,19 @@ from sizer.models import (
     ShapeRegressor,
     regressed_smooth_body,
 )
-from sizer.models.registry import build_network
+from sizer.models.registry import BODY, build_network
 from sizer.training.config import TrainConfig
 
 __all__ = [
     "PARSER_WEIGHTS",
     "POSESHAPE_WEIGHTS",
     "SIZER_WEIGHTS",
+    "BodyParserTask",
+    "FCParserTask",
+    "GarmentParserTask",
+    "ParserTask",
+    "PoseShapeTask",
+    "SizerTask",
     "StepResult",
     "Task",
     "make_task",
@@ -176,32 +182,21 @@ class PoseShapeTask(Task):
 
 
 class ParserTask(Task):
-    """ParserNet for one garment class (eqs. 8-9, 11-14), or the body
-    network `f^B` for "body" (eq. 10 against the clothed input and its
-    complement against the smooth body). The body network's smooth body is
-    the regressors' prediction when `config.regressors` names them, as in
-    the pipeline (paper Sec. 4.3), else the reference β, θ's."""
+    """What the three parser tasks share: the reference registrations of a
+    class's samples (or of every sample, for the body) and, for the two
+    that predict `W`, ParserNet's `mix` schedule."""
 
     defaults = PARSER_WEIGHTS
+    uses_mix: ClassVar[bool] = True
 
     def __init__(self, config: TrainConfig, body: BodyModel) -> None:
         super().__init__(config, body)
-        self.is_body = config.garment_class == "body"
-        self.template = None if self.is_body else template(config.garment_class, body)
-        self._skin: dict[tuple[str, ...], tuple[torch.Tensor, torch.Tensor]] = {}
-        self.regressors: tuple[PoseRegressor, ShapeRegressor] | None = None
         if config.regressors:
-            if not self.is_body:
-                raise ValueError("regressors: only the body network uses a smooth body")
-            self.regressors = _load_regressors(config.regressors, body)
-
-    @property
-    def is_fc(self) -> bool:
-        """The FC baseline (`model.arch = "fc"`): D^g directly, no W."""
-        return self.config.model.get("arch") == "fc"
+            raise ValueError("regressors: only the body network uses a smooth body")
+        self.template = template(config.garment_class, body)
 
     def before_step(self, model: nn.Module, step: int) -> None:
-        if not self.is_fc:
+        if self.uses_mix:
             _module(model).mix.fill_(self.mix_at(step))
 
     def mix_at(self, step: int) -> float:
@@ -211,6 +206,87 @@ class ParserTask(Task):
         if ramped < 0:
             return 0.0
         return min(1.0, (ramped + 1) / max(self.config.ramp_steps, 1))
+
+    def _items(self, item: dict[str, Any]) -> dict[str, torch.Tensor]:
+        out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
+        out["garment"] = item["garments"][self.config.garment_class]
+        return out
+
+    def _garment_class(self) -> str | None:
+        return self.config.garment_class
+
+    def dataset(self, split: str) -> TaskItems:
+        source = SizerDataset(self.config.data, split=split, garment_class=self._garment_class())
+        self._check_vertices(source, "registration", self.body.num_vertices, "the body model")
+        return TaskItems(source, self._items, self._limit(split))
+
+    def _garment_terms(
+        self, predicted: torch.Tensor, batch: dict[str, torch.Tensor]
+    ) -> dict[str, torch.Tensor]:
+        """Eqs. 8 and 11-13 of a predicted garment against its reference."""
+        target, faces = batch["garment"], self.template.faces
+        return {
+            "vertex": losses.vertex_l1(predicted, target),
+            "normal": losses.normal_loss(predicted, target, faces),
+            "laplacian": losses.laplacian_loss(predicted, target, faces),
+            "interp": losses.interpenetration_loss(
+                predicted, target, batch["body"], self.body.faces
+            ),
+        }
+
+
+def _weighted(
+    values: dict[str, torch.Tensor], scale: dict[str, float]
+) -> tuple[torch.Tensor, dict[str, float]]:
+    loss = sum((scale[name] * value for name, value in values.items()), torch.zeros(()))
+    return loss, {name: (scale[name] * value).item() for name, value in values.items()}
+
+
+class GarmentParserTask(ParserTask):
+    """ParserNet for one garment class (eqs. 8-9, 11-14), its softmax
+    branch supervised on its own while `mix` fades it in."""
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        registration, target = batch["registration"], batch["garment"]
+        out = model(registration)
+        network = _module(model)
+        values = self._garment_terms(out.vertices, batch)
+        values["w"] = losses.weight_regularizer(out.weights, network.neighbours, registration)
+        values["soft"] = losses.vertex_l1(out.soft_vertices, target)
+        scale = dict(self.weights)
+        scale["soft"] = (1.0 - float(network.mix)) * self.weights["soft"]
+        loss, terms = _weighted(values, scale)
+        return StepResult(loss, terms, _per_sample_error(out.vertices, target), len(target))
+
+
+class FCParserTask(ParserTask):
+    """The FC baseline (`model.arch = "fc"`): `D^g` directly, no `W`, so
+    no mix schedule and no weight terms."""
+
+    uses_mix = False
+
+    def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
+        target = batch["garment"]
+        predicted = model(batch["registration"], batch["betas"], batch["pose"])
+        loss, terms = _weighted(self._garment_terms(predicted, batch), dict(self.weights))
+        return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
+
+
+class BodyParserTask(ParserTask):
+    """The body network `f^B` (eq. 10 against the clothed input and its
+    complement against the smooth body). The smooth body is the
+    regressors' prediction when `config.regressors` names them, as in the
+    pipeline (paper Sec. 4.3), else the reference β, θ's."""
+
+    def __init__(self, config: TrainConfig, body: BodyModel) -> None:
+        Task.__init__(self, config, body)
+        self._skin: dict[tuple[str, ...], tuple[torch.Tensor, torch.Tensor]] = {}
+        self.regressors: tuple[PoseRegressor, ShapeRegressor] | None = None
+        if config.regressors:
+            self.regressors = _load_regressors(config.regressors, body)
+
+    def _garment_class(self) -> str | None:
+        return None  # every sample has a body under its clothes
 
     def _covered(self, classes: tuple[str, ...]) -> tuple[torch.Tensor, torch.Tensor]:
         """An outfit's skin weights `w_geo` (V,) and visible skin (V,) bool."""
@@ -225,82 +301,46 @@ class ParserTask(Task):
             )
         return self._skin[classes]
 
-    def dataset(self, split: str) -> TaskItems:
-        name = None if self.is_body else self.config.garment_class
-        source = SizerDataset(self.config.data, split=split, garment_class=name)
-        self._check_vertices(source, "registration", self.body.num_vertices, "the body model")
-
-        def keys(item: dict[str, Any]) -> dict[str, torch.Tensor]:
-            out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
-            if self.is_body:
-                outfit = tuple(sorted(item["garment_classes"]))
-                out["skin_weights"], out["skin"] = self._covered(outfit)
-            else:
-                out["garment"] = item["garments"][self.config.garment_class]
-            return out
-
-        return TaskItems(source, keys, self._limit(split))
+    def _items(self, item: dict[str, Any]) -> dict[str, torch.Tensor]:
+        out = {k: item[k] for k in ("registration", "body", "betas", "pose")}
+        out["skin_weights"], out["skin"] = self._covered(tuple(sorted(item["garment_classes"])))
+        return out
 
     def step(self, model: nn.Module, batch: dict[str, torch.Tensor]) -> StepResult:
         registration = batch["registration"]
         w = self.weights
-        if self.is_body:
-            with torch.no_grad():
-                if self.regressors is None:
-                    smooth = self.body(batch["betas"], batch["pose"]).vertices
-                else:
-                    pose_net, shape_net = self.regressors
-                    smooth = regressed_smooth_body(
-                        self.body, pose_net, shape_net, registration, batch["skin"]
-                    ).vertices
-            out = model(registration, smooth_body=smooth, skin=batch["skin"])
-            fade = 1.0 - float(_module(model).mix)
-            skin = batch["skin_weights"]
+        with torch.no_grad():
+            if self.regressors is None:
+                smooth = self.body(batch["betas"], batch["pose"]).vertices
+            else:
+                pose_net, shape_net = self.regressors
+                smooth = regressed_smooth_body(
+                    self.body, pose_net, shape_net, registration, batch["skin"]
+                ).vertices
+        out = model(registration, smooth_body=smooth, skin=batch["skin"])
+        fade = 1.0 - float(_module(model).mix)
+        skin = batch["skin_weights"]
 
-            def body_terms(vertices: torch.Tensor) -> dict[str, torch.Tensor]:
-                return {
-                    "vertex": losses.body_geodesic_l1(vertices, registration, skin),
-                    "under": losses.under_cloth_l1(vertices, smooth, skin),
-                    "truth": losses.vertex_l1(vertices, batch["body"]),
-                }
+        def body_terms(vertices: torch.Tensor) -> dict[str, torch.Tensor]:
+            return {
+                "vertex": losses.body_geodesic_l1(vertices, registration, skin),
+                "under": losses.under_cloth_l1(vertices, smooth, skin),
+                "truth": losses.vertex_l1(vertices, batch["body"]),
+            }
 
-            values = body_terms(out.vertices)
-            soft = sum(
-                (w[name] * value for name, value in body_terms(out.soft_vertices).items()),
-                torch.zeros(()),
-            )
-            values["w"] = losses.weight_regularizer(
-                out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
-            )
-            terms = {name: w[name] * value.item() for name, value in values.items()}
-            terms["soft"] = fade * w["soft"] * soft.item()
-            loss = sum((w[name] * value for name, value in values.items()), fade * w["soft"] * soft)
-            error = _per_sample_error(out.vertices, batch["body"])
-            return StepResult(loss, terms, error, len(registration))
-        assert self.template is not None
-        target, faces = batch["garment"], self.template.faces
-        if self.is_fc:
-            predicted = model(registration, batch["betas"], batch["pose"])
-        else:
-            out = model(registration)
-            predicted = out.vertices
-        values = {
-            "vertex": losses.vertex_l1(predicted, target),
-            "normal": losses.normal_loss(predicted, target, faces),
-            "laplacian": losses.laplacian_loss(predicted, target, faces),
-            "interp": losses.interpenetration_loss(
-                predicted, target, batch["body"], self.body.faces
-            ),
-        }
-        scale = dict(w)
-        if not self.is_fc:
-            network = _module(model)
-            values["w"] = losses.weight_regularizer(out.weights, network.neighbours, registration)
-            values["soft"] = losses.vertex_l1(out.soft_vertices, target)
-            scale["soft"] = (1.0 - float(network.mix)) * w["soft"]
-        loss = sum((scale[name] * value for name, value in values.items()), torch.zeros(()))
-        terms = {name: (scale[name] * value).item() for name, value in values.items()}
-        return StepResult(loss, terms, _per_sample_error(predicted, target), len(target))
+        values = body_terms(out.vertices)
+        soft = sum(
+            (w[name] * value for name, value in body_terms(out.soft_vertices).items()),
+            torch.zeros(()),
+        )
+        values["w"] = losses.weight_regularizer(
+            out.weights, _module(model).neighbours, torch.cat([registration, smooth], 1)
+        )
+        terms = {name: w[name] * value.item() for name, value in values.items()}
+        terms["soft"] = fade * w["soft"] * soft.item()
+        loss = sum((w[name] * value for name, value in values.items()), fade * w["soft"] * soft)
+        error = _per_sample_error(out.vertices, batch["body"])
+        return StepResult(loss, terms, error, len(registration))
 
 
 def _load_regressors(source: str, body: BodyModel) -> tuple[PoseRegressor, ShapeRegressor]:
@@ -376,9 +416,13 @@ def _module(model: nn.Module) -> Any:
 
 
 def make_task(config: TrainConfig, body: BodyModel) -> Task:
-    tasks: dict[str, type[Task]] = {
-        "poseshape": PoseShapeTask,
-        "parser": ParserTask,
-        "sizer": SizerTask,
-    }
+    """The task of `config`: one per network (the parser task is the
+    garment ParserNet's, the FC baseline's or the body network's)."""
+    if config.task == "parser":
+        if config.garment_class == BODY:
+            return BodyParserTask(config, body)
+        if config.model.get("arch") == "fc":
+            return FCParserTask(config, body)
+        return GarmentParserTask(config, body)
+    tasks: dict[str, type[Task]] = {"poseshape": PoseShapeTask, "sizer": SizerTask}
     return tasks[config.task](config, body)
