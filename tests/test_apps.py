@@ -18,7 +18,7 @@ from sizer.apps import SizeFit, parse_mesh, resize_garment
 from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
 from sizer.cli import main
 from sizer.data import SizerDataset
-from sizer.models import ParserNet, SizerNet, pretrained
+from sizer.models import BodyParserNet, SizerNet, pretrained
 from sizer.models.pretrained import load_pretrained, pretrained_classes, read_pretrained
 from sizer.sizes import SIZES
 from sizer.training import load_model
@@ -122,7 +122,7 @@ def test_load_pretrained_finds_and_checks(
     assert isinstance(net, SizerNet)
     assert not net.training
     assert set(net.typical) == {"mean_offsets", "mean_gap_mm"}
-    assert isinstance(load_pretrained("parser", "body"), ParserNet)
+    assert isinstance(load_pretrained("parser", "body"), BodyParserNet)
     assert load_pretrained("pose")(torch.zeros(1, model.num_vertices, 3)).shape == (
         1,
         model.num_joints,

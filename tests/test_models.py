@@ -12,6 +12,7 @@ import torch
 from sizer import body, garments, losses
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models import (
+    BodyParserNet,
     ParserNet,
     PoseRegressor,
     ShapeRegressor,
@@ -64,7 +65,7 @@ def test_parser_starts_at_the_cutout(
 def test_body_parser_starts_at_the_skin_and_the_smooth_body(
     model: body.BodyModel, posed: tuple[torch.Tensor, ...]
 ) -> None:
-    net = ParserNet(model, None, hidden=32)
+    net = BodyParserNet(model, hidden=32)
     smooth = posed[2] + 0.01
     skin = torch.ones(posed[2].shape[:2], dtype=torch.bool)
     skin[0, 5000:] = False  # the first body is covered from vertex 5000 on
@@ -104,7 +105,7 @@ def test_body_parser_keeps_the_smooth_body_under_the_cloth(
     import numpy as np
 
     torch.manual_seed(0)
-    net = ParserNet(model, None, hidden=32, readout_rank=0)
+    net = BodyParserNet(model, hidden=32, readout_rank=0)
     net.mix.fill_(1.0)
     smooth = posed[2][:1].expand(2, -1, -1)
     covered = np.zeros(model.num_vertices, dtype=bool)

@@ -15,7 +15,13 @@ from numpy.typing import NDArray
 from sizer.apps.session import Session
 from sizer.body import BodyModel
 from sizer.garments import template, visible_skin
-from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, regressed_smooth_body
+from sizer.models import (
+    NeighbourhoodParser,
+    PoseRegressor,
+    ShapeRegressor,
+    regressed_smooth_body,
+)
+from sizer.models.body_parser import BODY
 
 __all__ = ["ParsedMesh", "check_registration", "parse_mesh"]
 
@@ -62,7 +68,7 @@ def parse_mesh(
     registration: Any,
     garment_classes: Sequence[str],
     body: BodyModel | None = None,
-    parsers: Mapping[str, ParserNet] | None = None,
+    parsers: Mapping[str, NeighbourhoodParser] | None = None,
     pose_regressor: PoseRegressor | None = None,
     shape_regressor: ShapeRegressor | None = None,
     session: Session | None = None,
@@ -72,7 +78,7 @@ def parse_mesh(
     `garment_classes` (at most one upper and one lower) and the body.
 
     Networks not given are the session's (the shipped ones); `parsers`
-    maps a class (and "body") to its ParserNet.
+    maps a class to its ParserNet (and "body" to the BodyParserNet).
     """
     session = session if session is not None else Session(body)
     model = session.body
@@ -83,7 +89,7 @@ def parse_mesh(
             f"garment classes {list(garment_classes)}: at most one upper and one lower garment"
         )
     nets = dict(parsers or {})
-    for name in [*garment_classes, "body"]:
+    for name in [*garment_classes, BODY]:
         if name not in nets:
             nets[name] = session.parser(name)
     pose_net = pose_regressor or session.pose_regressor()
@@ -93,7 +99,7 @@ def parse_mesh(
         skin = torch.from_numpy(visible_skin(garment_classes, model))[None]  # (1, V)
         fit = regressed_smooth_body(model, pose_net, shape_net, mesh, skin)
         betas, pose, trans, smooth = fit.betas, fit.pose, fit.trans[0], fit.vertices
-        under = nets["body"](mesh, smooth_body=smooth, skin=skin).vertices
+        under = nets[BODY](mesh, smooth_body=smooth, skin=skin).vertices
         garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
     return ParsedMesh(
         betas=betas[0].double().numpy(),

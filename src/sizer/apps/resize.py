@@ -16,7 +16,7 @@ from sizer.apps.parse import ParsedMesh, parse_mesh
 from sizer.apps.session import PosedBody, Session
 from sizer.body import BodyModel
 from sizer.garments import template
-from sizer.models import ParserNet, SizerNet
+from sizer.models import NeighbourhoodParser, SizerNet
 from sizer.sizes import SIZES, size_index
 
 __all__ = [
@@ -163,7 +163,7 @@ def resize_mesh(
     sizes_out: Sequence[str],
     size_in: str = "M",
     body: BodyModel | None = None,
-    parsers: Mapping[str, ParserNet] | None = None,
+    parsers: Mapping[str, NeighbourhoodParser] | None = None,
     sizer_nets: Mapping[str, SizerNet] | None = None,
     session: Session | None = None,
 ) -> ResizedMesh:

@@ -27,7 +27,7 @@ from sizer.body import BodyModel, default_body
 from sizer.body.lbs import SkinnedBody
 from sizer.garments import GarmentFrame, GarmentTemplate, frame_of_skinned
 from sizer.geometry import MeshBVH
-from sizer.models import ParserNet, PoseRegressor, ShapeRegressor, SizerNet
+from sizer.models import NeighbourhoodParser, PoseRegressor, ShapeRegressor, SizerNet
 from sizer.models.pretrained import load_pretrained
 
 __all__ = ["PosedBody", "Session"]
@@ -97,11 +97,11 @@ class Session:
         """Use `network` for (`kind`, `garment_class`) from now on."""
         self._networks[(kind, garment_class)] = network
 
-    def parser(self, garment_class: str) -> ParserNet:
-        """The ParserNet of a garment class, or of "body" (f^B)."""
+    def parser(self, garment_class: str) -> NeighbourhoodParser:
+        """The ParserNet of a garment class, or the BodyParserNet ("body")."""
         network = self._network("parser", garment_class)
-        if not isinstance(network, ParserNet):
-            raise ValueError(f"the parser of {garment_class!r} is not a ParserNet")
+        if not isinstance(network, NeighbourhoodParser):
+            raise ValueError(f"the parser of {garment_class!r} is no ParserNet")
         return network
 
     def sizer_net(self, garment_class: str) -> SizerNet:

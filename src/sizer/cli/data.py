@@ -61,6 +61,7 @@ def _eval_networks(args: argparse.Namespace, body: Any) -> dict[str, dict[str, A
     then, with --pretrained, the shipped weights for classes not yet had."""
     from sizer.baselines import FCParser
     from sizer.models import ParserNet, SizerNet
+    from sizer.models.body_parser import BODY
     from sizer.models.pretrained import load_pretrained, pretrained_classes
     from sizer.training import load_model
 
@@ -79,14 +80,14 @@ def _eval_networks(args: argparse.Namespace, body: Any) -> dict[str, dict[str, A
                 nets["SizerNet"][net.garment_class] = net
             elif isinstance(net, FCParser):
                 nets["FC"][net.garment_class] = net
-            elif isinstance(net, ParserNet) and net.garment_class != "body":
+            elif isinstance(net, ParserNet):  # the body network is no ParserNet
                 nets[f"ParserNet {net.arch}"][net.garment_class] = net
     if args.pretrained:
         for name in pretrained_classes("sizer"):
             if name not in nets["SizerNet"]:
                 nets["SizerNet"][name] = load_pretrained("sizer", name, body)
         for name in pretrained_classes("parser"):
-            if name != "body" and name not in nets["ParserNet local"]:
+            if name != BODY and name not in nets["ParserNet local"]:
                 nets["ParserNet local"][name] = load_pretrained("parser", name, body)
     return nets
 

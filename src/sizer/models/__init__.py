@@ -2,9 +2,10 @@
 parsing baseline, SizerNet; the registry that builds and loads them, and
 the shipped weights."""
 
+from sizer.models.body_parser import BodyParserNet
 from sizer.models.fc import FCParser
 from sizer.models.features import farthest_points, size_one_hot
-from sizer.models.parser import ParserNet, ParserOutput
+from sizer.models.parser import NeighbourhoodParser, ParserNet, ParserOutput
 from sizer.models.poseshape import (
     PoseRegressor,
     PoseShapeNet,
@@ -17,7 +18,9 @@ from sizer.models.registry import build_network, load_network
 from sizer.models.sizer_net import SizerNet
 
 __all__ = [
+    "BodyParserNet",
     "FCParser",
+    "NeighbourhoodParser",
     "ParserNet",
     "ParserOutput",
     "PoseRegressor",

@@ -35,6 +35,9 @@ until `W = S`. (An earlier learned gate `sigmoid(g)` stayed shut for a
 whole run of the polo: its gradient at the cut-out is first-order in the
 loss terms, and the Laplacian's can outweigh the vertex term's.) `W`
 stays convex: a mix of two convex rows.
+The garment network is `ParserNet` (here), the body network
+`BodyParserNet` (`sizer.models.body_parser`); both are a
+`NeighbourhoodParser`, which holds everything above.
 The body network's neighbourhoods get one more slot, the smooth body
 vertex from the pose/shape regressors. Its cut-out is per input: the input
 vertex itself on the visible skin (the paper's `I^s M`) and the smooth body
@@ -55,6 +58,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 from torch import nn
 
 from sizer.body import BodyModel
@@ -64,7 +68,7 @@ from sizer.geometry import geodesic_knn, torch_gather_sum
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models.features import farthest_points, zero_linear
 
-__all__ = ["ParserNet", "ParserOutput"]
+__all__ = ["NeighbourhoodParser", "ParserNet", "ParserOutput"]
 
 SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
 GLOBAL_POINTS = 256
@@ -90,94 +94,60 @@ class ParserOutput:
     soft_vertices: torch.Tensor
 
 
-class ParserNet(nn.Module):
-    """`f^g` for one garment class (`template`), or `f^B` for the body
-    (`template=None`).
+class NeighbourhoodParser(nn.Module):
+    """What the garment and the body networks share: each output vertex a
+    convex combination `W` of its neighbourhood's source vertices, `W`
+    started at a cut-out `prior` and predicted by the "local" or "dense"
+    architecture (see the module docstring). Subclasses say what the
+    neighbourhoods, the cut-out and the sources are.
 
     Args:
         body: the body model the registrations are in.
-        template: the garment's template on `body`; None for the body.
-        arch: "local" (scalable, default) or "dense" (paper-faithful).
-        k: neighbourhood size |𝒩_i| (paper: 50).
-        hidden: width of the hidden layers.
-        code: width of the local network's global code.
-        readout_rank: rank of the local network's per-vertex readout of the
-            code (0: none).
-        global_points: how many evenly spread vertices the global code reads.
+        garment_class: what it parses (a class, or "body").
+        neighbours: (m, K) each output vertex's source indices.
+        prior: (m, K) the cut-out weights over them (rows sum to 1).
+        rest_positions: (m, 3) each output vertex's rest position.
+        skin_inputs: per-vertex inputs beyond positions and normals.
+        arch, hidden, code, readout_rank, global_points: as for `ParserNet`.
     """
 
     def __init__(
         self,
         body: BodyModel,
-        template: GarmentTemplate | None,
-        arch: Literal["local", "dense"] = "local",
-        k: int = NEIGHBOURHOOD,
-        hidden: int = 128,
-        code: int = 64,
-        readout_rank: int = 2,
-        global_points: int = GLOBAL_POINTS,
+        garment_class: str,
+        neighbours: NDArray[np.int64],
+        prior: NDArray[np.float64],
+        rest_positions: NDArray[np.float64],
+        skin_inputs: int,
+        arch: Literal["local", "dense"],
+        k: int,
+        hidden: int,
+        code: int,
+        readout_rank: int,
+        global_points: int,
     ) -> None:
         super().__init__()
         if arch not in ("local", "dense"):
             raise ValueError(f"arch: expected 'local' or 'dense', got {arch!r}")
-        if template is not None:
-            template.check_body(body)
         self.arch = arch
         self.k = k
-        self.garment_class = template.name if template is not None else "body"
+        self.garment_class = garment_class
         self.num_body_vertices = body.num_vertices
-        rest = body.template.detach().cpu().double().numpy()
-        faces = body.faces.detach().cpu().numpy()
-        if template is None:
-            neighbours = geodesic_knn(rest, faces, np.arange(body.num_vertices), k).indices
-            count = body.num_vertices
-            # The extra slot indexes the smooth body, stacked after M.
-            smooth_slot = body.num_vertices + np.arange(count)[:, None]
-            neighbours = np.concatenate([neighbours, smooth_slot], axis=1)
-            prior = np.zeros(neighbours.shape)
-            prior[:, -1] = 1.0
-            # The cut-out of a visible skin vertex is the input vertex itself.
-            skin_prior = (neighbours == np.arange(count)[:, None]).astype(np.float64)
-            if not np.all(skin_prior.sum(axis=1) == 1.0):
-                raise ValueError("body neighbourhoods must hold each vertex once")
-            rest_positions = rest
-        else:
-            if k <= template.neighbourhoods.shape[1]:
-                neighbours = template.neighbourhoods[:, :k]
-            else:
-                neighbours = geodesic_knn(rest, faces, template.anchors, k).indices
-            count = template.num_vertices
-            prior = np.zeros(neighbours.shape)
-            for corner in range(3):
-                hit = neighbours == template.body_indices[:, corner : corner + 1]
-                prior += hit * template.body_barycentric[:, corner : corner + 1]
-            missing = np.abs(prior.sum(axis=1) - 1.0) > 1e-6
-            if missing.any():
-                raise ValueError(
-                    f"{template.name}: k={k} neighbourhoods miss the cut-out support of "
-                    f"{int(missing.sum())} vertices; use a larger k"
-                )
-            rest_positions = (
-                np.einsum("mk,mkc->mc", template.body_barycentric, rest[template.body_indices])
-                + template.rest_offsets
-            )
+        count = len(neighbours)
         self.num_vertices = count
+        rest = body.template.detach().cpu().double().numpy()
         self.register_buffer("faces", body.faces.detach().cpu().long())
         self.register_buffer("neighbours", torch.from_numpy(neighbours.astype(np.int64)))
         self.register_buffer("prior", torch.tensor(prior, dtype=torch.float32))
         self.register_buffer(
             "log_prior", torch.tensor(np.log(prior + SOFT_FLOOR), dtype=torch.float32)
         )
-        if template is None:
-            self.register_buffer("skin_prior", torch.tensor(skin_prior, dtype=torch.float32))
         self.register_buffer("mix", torch.zeros(()))
         self.register_buffer("rest_positions", torch.tensor(rest_positions, dtype=torch.float32))
         self.register_buffer(
             "global_ids", torch.from_numpy(farthest_points(rest, min(global_points, len(rest))))
         )
         slots = neighbours.shape[1]
-        # The body network's one extra input per vertex: is it visible skin.
-        skin_inputs = 1 if template is None else 0
         if arch == "local":
             self.global_code = nn.Sequential(
                 nn.Linear(6 * len(self.global_ids), 128), nn.ReLU(), nn.Linear(128, code)
@@ -214,60 +184,33 @@ class ParserNet(nn.Module):
     neighbours: torch.Tensor
     prior: torch.Tensor
     log_prior: torch.Tensor
-    skin_prior: torch.Tensor  # the body network's only
     rest_positions: torch.Tensor
     global_ids: torch.Tensor
     mix: torch.Tensor
 
-    def forward(
-        self,
-        registration: torch.Tensor,
-        normals: torch.Tensor | None = None,
-        smooth_body: torch.Tensor | None = None,
-        skin: torch.Tensor | None = None,
-    ) -> ParserOutput:
-        """Parse `registration` (B, V, 3) `M`.
-
-        Args:
-            registration: the clothed single-mesh registration.
-            normals: (B, V, 3) its vertex normals (computed when None).
-            smooth_body: (B, V, 3) the smooth body `M(β̂, θ̂, 0)`; required
-                by the body network, unused by garment networks.
-            skin: (B, V) bool, the vertices no worn garment covers (the
-                complement of the worn templates' `covered_body_vertices`);
-                required by the body network, unused by garment networks.
-        """
+    def _normals(self, registration: torch.Tensor, normals: torch.Tensor | None) -> torch.Tensor:
+        """`normals`, or those of `registration` (B, V, 3) once its shape is checked."""
         expected = (self.num_body_vertices, 3)
         if registration.ndim != 3 or tuple(registration.shape[1:]) != expected:
             raise ValueError(
                 f"registration: expected (B, {self.num_body_vertices}, 3) for this body model, "
                 f"got {tuple(registration.shape)}"
             )
-        if normals is None:
-            normals = torch_vertex_normals(registration, self.faces)
-        sources, source_normals = registration, normals
-        if self.garment_class == "body":
-            if smooth_body is None or smooth_body.shape != registration.shape:
-                raise ValueError(
-                    "the body network needs smooth_body (B, V, 3) like the registration, got "
-                    f"{None if smooth_body is None else tuple(smooth_body.shape)}"
-                )
-            if skin is None or skin.shape != registration.shape[:2]:
-                raise ValueError(
-                    f"the body network needs skin (B, V) = {tuple(registration.shape[:2])}, the "
-                    f"vertices no garment covers, got {None if skin is None else tuple(skin.shape)}"
-                )
-            sources = torch.cat([registration, smooth_body], dim=1)  # (B, 2V, 3)
-            source_normals = torch.cat(
-                [normals, torch_vertex_normals(smooth_body, self.faces)], dim=1
-            )
-            visible = skin.to(registration.dtype)[..., None]  # (B, V, 1)
-            extra = [visible]
-            prior = visible * self.skin_prior + (1.0 - visible) * self.prior  # (B, m, K)
-            log_prior = torch.log(prior + SOFT_FLOOR)
-        else:
-            extra = []
-            prior, log_prior = self.prior[None], self.log_prior[None]  # (1, m, K)
+        return torch_vertex_normals(registration, self.faces) if normals is None else normals
+
+    def _parse(
+        self,
+        registration: torch.Tensor,
+        normals: torch.Tensor,
+        sources: torch.Tensor,
+        source_normals: torch.Tensor,
+        prior: torch.Tensor,
+        log_prior: torch.Tensor,
+        extra: list[torch.Tensor],
+    ) -> ParserOutput:
+        """`W` over `sources` (B, n, 3) from the registration's features;
+        `prior`, `log_prior` (B or 1, m, K) the cut-out, `extra` more
+        per-vertex inputs (B, V, e)."""
         batch = registration.shape[0]
         centre = registration.mean(dim=1, keepdim=True)  # (B, 1, 3)
         if self.arch == "local":
@@ -305,3 +248,75 @@ class ParserNet(nn.Module):
         vertices = torch_gather_sum(weights, self.neighbours, sources)
         soft_vertices = torch_gather_sum(soft, self.neighbours, sources)
         return ParserOutput(vertices=vertices, weights=weights, soft_vertices=soft_vertices)
+
+
+class ParserNet(NeighbourhoodParser):
+    """`f^g`: one garment class's layer (`template`) from the registration.
+
+    Args:
+        body: the body model the registrations are in.
+        template: the garment's template on `body`.
+        arch: "local" (scalable, default) or "dense" (paper-faithful).
+        k: neighbourhood size |𝒩_i| (paper: 50).
+        hidden: width of the hidden layers.
+        code: width of the local network's global code.
+        readout_rank: rank of the local network's per-vertex readout of the
+            code (0: none).
+        global_points: how many evenly spread vertices the global code reads.
+    """
+
+    def __init__(
+        self,
+        body: BodyModel,
+        template: GarmentTemplate,
+        arch: Literal["local", "dense"] = "local",
+        k: int = NEIGHBOURHOOD,
+        hidden: int = 128,
+        code: int = 64,
+        readout_rank: int = 2,
+        global_points: int = GLOBAL_POINTS,
+    ) -> None:
+        template.check_body(body)
+        rest = body.template.detach().cpu().double().numpy()
+        faces = body.faces.detach().cpu().numpy()
+        if k <= template.neighbourhoods.shape[1]:
+            neighbours = template.neighbourhoods[:, :k]
+        else:
+            neighbours = geodesic_knn(rest, faces, template.anchors, k).indices
+        prior = np.zeros(neighbours.shape)
+        for corner in range(3):
+            hit = neighbours == template.body_indices[:, corner : corner + 1]
+            prior += hit * template.body_barycentric[:, corner : corner + 1]
+        missing = np.abs(prior.sum(axis=1) - 1.0) > 1e-6
+        if missing.any():
+            raise ValueError(
+                f"{template.name}: k={k} neighbourhoods miss the cut-out support of "
+                f"{int(missing.sum())} vertices; use a larger k"
+            )
+        rest_positions = (
+            np.einsum("mk,mkc->mc", template.body_barycentric, rest[template.body_indices])
+            + template.rest_offsets
+        )
+        super().__init__(
+            body,
+            template.name,
+            neighbours,
+            prior,
+            rest_positions,
+            0,
+            arch,
+            k,
+            hidden,
+            code,
+            readout_rank,
+            global_points,
+        )
+
+    def forward(
+        self, registration: torch.Tensor, normals: torch.Tensor | None = None
+    ) -> ParserOutput:
+        """Parse `registration` (B, V, 3) `M`; `normals` (B, V, 3) its
+        vertex normals (computed when None)."""
+        normals = self._normals(registration, normals)
+        prior, log_prior = self.prior[None], self.log_prior[None]  # (1, m, K)
+        return self._parse(registration, normals, registration, normals, prior, log_prior, [])

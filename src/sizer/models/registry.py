@@ -18,6 +18,7 @@ from torch import nn
 from sizer.body import BodyModel
 from sizer.garments import template
 from sizer.garments.template import body_fingerprint
+from sizer.models.body_parser import BODY, BodyParserNet
 from sizer.models.fc import FCParser
 from sizer.models.parser import ParserNet
 from sizer.models.poseshape import PoseShapeNet
@@ -26,7 +27,6 @@ from sizer.models.sizer_net import SizerNet
 __all__ = ["NETWORK_TASKS", "build_network", "learned_names", "load_network"]
 
 NETWORK_TASKS = ("poseshape", "parser", "sizer")
-BODY = "body"  # the parser "class" of the body network f^B
 
 
 def build_network(
@@ -34,7 +34,7 @@ def build_network(
 ) -> nn.Module:
     """A fresh network of `task` for `garment_class` on `body`:
     PoseShapeNet (poseshape), ParserNet or, with `arch="fc"`, the FC
-    baseline (parser; "body" gives the body network), SizerNet (sizer)."""
+    baseline (parser; "body" gives BodyParserNet), SizerNet (sizer)."""
     if task not in NETWORK_TASKS:
         raise ValueError(f"task: expected one of {NETWORK_TASKS}, got {task!r}")
     settings = dict(options)
@@ -44,10 +44,12 @@ def build_network(
         raise ValueError(f"task {task!r} needs a garment class")
     if task == "sizer":
         return SizerNet(body, template(garment_class, body), **settings)
-    garment = None if garment_class == BODY else template(garment_class, body)
-    if settings.get("arch") == "fc":
-        if garment is None:
+    if garment_class == BODY:
+        if settings.get("arch") == "fc":
             raise ValueError("the FC baseline parses garments, not the body")
+        return BodyParserNet(body, **settings)
+    garment = template(garment_class, body)
+    if settings.get("arch") == "fc":
         settings.pop("arch")
         return FCParser(body, garment, **settings)
     return ParserNet(body, garment, **settings)

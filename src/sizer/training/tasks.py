@@ -22,7 +22,8 @@ from sizer.models import (
     ShapeRegressor,
     regressed_smooth_body,
 )
-from sizer.models.registry import BODY, build_network
+from sizer.models.body_parser import BODY
+from sizer.models.registry import build_network
 from sizer.training.config import TrainConfig
 
 __all__ = [
