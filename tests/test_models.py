@@ -274,3 +274,27 @@ def test_bad_input_names_both_sides(model: body.BodyModel) -> None:
         ParserNet(model, template, k=1)
     with pytest.raises(ValueError, match=r"registration: expected \(B, 13348, 3\)"):
         PoseRegressor(model)(torch.zeros(2, 100, 3))
+
+
+def test_every_parser_reads_one_input_type(model: body.BodyModel) -> None:
+    """`parse(ParserInput)` is each parser's forward on the parts it needs."""
+    from sizer.models import FCParser, ParserInput
+
+    template = garments.template("t-shirt", model)
+    betas = model.sample_betas(2, seed=1)
+    pose = torch.zeros(2, model.num_joints, 3)
+    with torch.no_grad():
+        registration = model(betas, pose).vertices
+        skin = torch.ones(2, model.num_vertices, dtype=torch.bool)
+        inputs = ParserInput(registration, betas, pose, smooth_body=registration, skin=skin)
+        garment_net = ParserNet(model, template, hidden=16)
+        body_net = BodyParserNet(model, hidden=16)
+        fc = FCParser(model, template, hidden=8)
+        torch.testing.assert_close(garment_net.parse(inputs), garment_net(registration).vertices)
+        torch.testing.assert_close(
+            body_net.parse(inputs),
+            body_net(registration, smooth_body=registration, skin=skin).vertices,
+        )
+        torch.testing.assert_close(fc.parse(inputs), fc(registration, betas, pose))
+    with pytest.raises(ValueError, match="betas and pose"):
+        fc.parse(ParserInput(registration))

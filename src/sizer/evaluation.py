@@ -28,7 +28,7 @@ from sizer.baselines import LinearScaling, average_prediction, error_margin
 from sizer.body import BodyModel
 from sizer.data import SampleEntry, SizePairs, load_sample, read_manifest
 from sizer.garments import GarmentTemplate, template
-from sizer.models import SizerNet
+from sizer.models import FCParser, ParserInput, ParserNet, SizerNet
 from sizer.sizes import size_index
 
 __all__ = [
@@ -62,7 +62,7 @@ def parsing_table(
     root: str | os.PathLike[str],
     body: BodyModel,
     classes: list[str] | None = None,
-    networks: Mapping[str, Mapping[str, torch.nn.Module]] | None = None,
+    networks: Mapping[str, Mapping[str, ParserNet | FCParser]] | None = None,
 ) -> list[ParsingRow]:
     """Table 1 rows for `classes` (default: every class with held-out
     samples). `networks[method][class]` holds trained parsers for the
@@ -100,7 +100,7 @@ def parsing_table(
             if method not in PARSING_METHODS:
                 raise ValueError(f"unknown parsing method {method!r}; expected {PARSING_METHODS}")
             if name in nets:
-                predictors[method] = _network_predictor(nets[name], method)
+                predictors[method] = _network_predictor(nets[name])
         scores: dict[str, list[float]] = defaultdict(list)
         for index in range(len(test)):
             item = test[index]
@@ -132,14 +132,13 @@ def _cut_out_predictor(tpl: GarmentTemplate) -> Callable[[dict[str, Any]], np.nd
     return predict
 
 
-def _network_predictor(net: torch.nn.Module, method: str) -> Callable[[dict[str, Any]], np.ndarray]:
+def _network_predictor(net: ParserNet | FCParser) -> Callable[[dict[str, Any]], np.ndarray]:
     def predict(item: dict[str, Any]) -> np.ndarray:
+        inputs = ParserInput(
+            item["registration"][None], item["betas"][None], item["pose"][None], item["trans"][None]
+        )
         with torch.no_grad():
-            mesh = item["registration"][None]
-            if method == "FC":
-                out = net(mesh, item["betas"][None], item["pose"][None], item["trans"][None])
-            else:
-                out = net(mesh).vertices
+            out = net.parse(inputs)
         result: np.ndarray = out[0].double().numpy()
         return result
 

@@ -17,6 +17,7 @@ from sizer.body import BodyModel
 from sizer.garments import template, visible_skin
 from sizer.models import (
     NeighbourhoodParser,
+    ParserInput,
     PoseRegressor,
     ShapeRegressor,
     regressed_smooth_body,
@@ -99,8 +100,9 @@ def parse_mesh(
         skin = torch.from_numpy(visible_skin(garment_classes, model))[None]  # (1, V)
         fit = regressed_smooth_body(model, pose_net, shape_net, mesh, skin)
         betas, pose, trans, smooth = fit.betas, fit.pose, fit.trans[0], fit.vertices
-        under = nets[BODY](mesh, smooth_body=smooth, skin=skin).vertices
-        garments = {name: nets[name](mesh).vertices[0].double().numpy() for name in garment_classes}
+        inputs = ParserInput(mesh, betas, pose, None, smooth_body=smooth, skin=skin)
+        under = nets[BODY].parse(inputs)
+        garments = {name: nets[name].parse(inputs)[0].double().numpy() for name in garment_classes}
     return ParsedMesh(
         betas=betas[0].double().numpy(),
         pose=pose[0].double().numpy(),

@@ -5,7 +5,7 @@ the shipped weights."""
 from sizer.models.body_parser import BodyParserNet
 from sizer.models.fc import FCParser
 from sizer.models.features import farthest_points, size_one_hot
-from sizer.models.parser import NeighbourhoodParser, ParserNet, ParserOutput
+from sizer.models.parser import NeighbourhoodParser, ParserInput, ParserNet, ParserOutput
 from sizer.models.poseshape import (
     PoseRegressor,
     PoseShapeNet,
@@ -21,6 +21,7 @@ __all__ = [
     "BodyParserNet",
     "FCParser",
     "NeighbourhoodParser",
+    "ParserInput",
     "ParserNet",
     "ParserOutput",
     "PoseRegressor",

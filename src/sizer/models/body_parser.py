@@ -16,7 +16,13 @@ from sizer.body import BodyModel
 from sizer.garments.template import NEIGHBOURHOOD
 from sizer.geometry import geodesic_knn
 from sizer.geometry.differentiable import torch_vertex_normals
-from sizer.models.parser import GLOBAL_POINTS, SOFT_FLOOR, NeighbourhoodParser, ParserOutput
+from sizer.models.parser import (
+    GLOBAL_POINTS,
+    SOFT_FLOOR,
+    NeighbourhoodParser,
+    ParserInput,
+    ParserOutput,
+)
 
 __all__ = ["BodyParserNet"]
 
@@ -107,3 +113,11 @@ class BodyParserNet(NeighbourhoodParser):
         return self._parse(
             registration, normals, sources, source_normals, prior, log_prior, [visible]
         )
+
+    def parse(self, inputs: ParserInput) -> torch.Tensor:
+        """The body (B, V, 3) under `inputs.registration`; needs
+        `smooth_body` and `skin`."""
+        out: ParserOutput = self(
+            inputs.registration, smooth_body=inputs.smooth_body, skin=inputs.skin
+        )
+        return out.vertices

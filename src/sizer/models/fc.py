@@ -12,6 +12,7 @@ from sizer.body import BodyModel
 from sizer.garments import GarmentTemplate, garment_frame
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models.features import zero_linear
+from sizer.models.parser import ParserInput
 
 __all__ = ["FCParser"]
 
@@ -63,3 +64,10 @@ class FCParser(nn.Module):
         offsets = self.net(flat).reshape(len(registration), -1, 3)  # (B, m, 3)
         frame = garment_frame(self._body, self.template, betas, pose, trans)
         return frame.pose(offsets).to(registration.dtype)
+
+    def parse(self, inputs: ParserInput) -> torch.Tensor:
+        """The garment layer (B, m, 3); needs the body's `betas` and `pose`."""
+        if inputs.betas is None or inputs.pose is None:
+            raise ValueError("the FC baseline needs the body's betas and pose")
+        parsed: torch.Tensor = self(inputs.registration, inputs.betas, inputs.pose, inputs.trans)
+        return parsed

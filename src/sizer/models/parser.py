@@ -68,7 +68,7 @@ from sizer.geometry import geodesic_knn, torch_gather_sum
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models.features import farthest_points, zero_linear
 
-__all__ = ["NeighbourhoodParser", "ParserNet", "ParserOutput"]
+__all__ = ["NeighbourhoodParser", "ParserInput", "ParserNet", "ParserOutput"]
 
 SOFT_FLOOR = 0.01  # added to the cut-out weights before the softmax's log
 GLOBAL_POINTS = 256
@@ -77,6 +77,28 @@ GLOBAL_POINTS = 256
 # t-shirt, far slower than the dense network's last layer (whose logits
 # sum 256 such moves).
 VERTEX_LOGIT_SCALE = 100.0
+
+
+@dataclass(frozen=True)
+class ParserInput:
+    """What any parser reads (`parse(inputs)`, the same for the garment,
+    body and FC networks); each takes the parts it needs.
+
+    Attributes:
+        registration: (B, V, 3) the clothed single-mesh registration.
+        betas: (B, S), pose: (B, J, 3), trans: (B, 3) the body (the FC
+            baseline poses its template on it); None where not known.
+        smooth_body: (B, V, 3) `M(β̂, θ̂, 0)` (the body network's).
+        skin: (B, V) bool, the vertices no worn garment covers (the body
+            network's).
+    """
+
+    registration: torch.Tensor
+    betas: torch.Tensor | None = None
+    pose: torch.Tensor | None = None
+    trans: torch.Tensor | None = None
+    smooth_body: torch.Tensor | None = None
+    skin: torch.Tensor | None = None
 
 
 @dataclass
@@ -187,6 +209,10 @@ class NeighbourhoodParser(nn.Module):
     rest_positions: torch.Tensor
     global_ids: torch.Tensor
     mix: torch.Tensor
+
+    def parse(self, inputs: ParserInput) -> torch.Tensor:
+        """The parsed layer (B, m, 3) of `inputs` (each subclass reads what it needs)."""
+        raise NotImplementedError
 
     def _normals(self, registration: torch.Tensor, normals: torch.Tensor | None) -> torch.Tensor:
         """`normals`, or those of `registration` (B, V, 3) once its shape is checked."""
@@ -320,3 +346,8 @@ class ParserNet(NeighbourhoodParser):
         normals = self._normals(registration, normals)
         prior, log_prior = self.prior[None], self.log_prior[None]  # (1, m, K)
         return self._parse(registration, normals, registration, normals, prior, log_prior, [])
+
+    def parse(self, inputs: ParserInput) -> torch.Tensor:
+        """The garment layer (B, m, 3) of `inputs.registration`."""
+        out: ParserOutput = self(inputs.registration)
+        return out.vertices
