@@ -80,3 +80,21 @@ def test_sizer_eval_command(tiny_dataset: Path, tmp_path: Path) -> None:
     assert rows[0] == "garment,pairs,method,v_err_mm,a_err_percent"
     assert any(row.startswith("t-shirt,") and ",SizerNet," in row for row in rows)
     assert main(["eval", "--data", str(tmp_path / "nothing"), "--out", str(out)]) == 2
+
+
+def test_a_run_config_says_which_column_its_network_fills() -> None:
+    from sizer.evaluation import PARSING_METHODS, RESIZING_METHODS, table_method
+
+    def config(task: str, garment_class: str = "t-shirt", **model: str) -> dict[str, object]:
+        return {"task": task, "garment_class": garment_class, "model": model}
+
+    assert table_method(config("sizer")) == "SizerNet"
+    assert table_method(config("parser")) == "ParserNet local"
+    assert table_method(config("parser", arch="dense")) == "ParserNet dense"
+    assert table_method(config("parser", arch="fc")) == "FC"
+    assert table_method(config("parser", "body")) is None
+    assert table_method(config("poseshape", "")) is None
+    methods = [config("sizer"), config("parser"), config("parser", arch="dense")]
+    methods.append(config("parser", arch="fc"))
+    for run in methods:
+        assert table_method(run) in (*PARSING_METHODS, *RESIZING_METHODS)

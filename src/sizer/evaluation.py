@@ -29,6 +29,7 @@ from sizer.body import BodyModel
 from sizer.data import SampleEntry, SizePairs, load_sample, read_manifest
 from sizer.garments import GarmentTemplate, template
 from sizer.models import FCParser, ParserInput, ParserNet, SizerNet
+from sizer.models.body_parser import BODY
 from sizer.sizes import size_index
 
 __all__ = [
@@ -40,12 +41,25 @@ __all__ = [
     "parsing_table",
     "resizing_markdown",
     "resizing_table",
+    "table_method",
 ]
 
 RESIZING_METHODS = ("error margin", "average", "linear scaling", "SizerNet")
 # "cut-out" (W = I^g, the template's body weights over the input, where
 # ParserNet starts) is ours; the others are the paper's Table 1 columns.
 PARSING_METHODS = ("cut-out", "linear", "FC", "ParserNet dense", "ParserNet local")
+
+
+def table_method(config: Mapping[str, Any]) -> str | None:
+    """The Table 1 or 2 column a network trained with `config` (a training
+    run's resolved config) fills: "SizerNet", "FC", "ParserNet local" or
+    "ParserNet dense"; None for the regressors and the body network."""
+    if config["task"] == "sizer":
+        return "SizerNet"
+    if config["task"] != "parser" or config.get("garment_class") == BODY:
+        return None
+    arch = config.get("model", {}).get("arch", "local")
+    return "FC" if arch == "fc" else f"ParserNet {arch}"
 
 
 @dataclass(frozen=True)

@@ -59,11 +59,11 @@ def _eval_networks(args: argparse.Namespace, body: Any) -> dict[str, dict[str, A
     """Trained networks by Table 1/2 method and class: training runs under
     --models (any directory names; the checkpoints say what they are),
     then, with --pretrained, the shipped weights for classes not yet had."""
-    from sizer.baselines import FCParser
-    from sizer.models import ParserNet, SizerNet
+    from sizer.evaluation import table_method
+    from sizer.models import load_network
     from sizer.models.body_parser import BODY
     from sizer.models.pretrained import load_pretrained, pretrained_classes
-    from sizer.training import load_model
+    from sizer.training import load_checkpoint
 
     nets: dict[str, dict[str, Any]] = {
         "SizerNet": {},
@@ -75,13 +75,14 @@ def _eval_networks(args: argparse.Namespace, body: Any) -> dict[str, dict[str, A
         if not args.models.is_dir():
             raise ValueError(f"{args.models}: not a directory of training runs")
         for checkpoint in sorted(args.models.glob("*/checkpoint.pt")):
-            net = load_model(checkpoint, body)
-            if isinstance(net, SizerNet):
-                nets["SizerNet"][net.garment_class] = net
-            elif isinstance(net, FCParser):
-                nets["FC"][net.garment_class] = net
-            elif isinstance(net, ParserNet):  # the body network is no ParserNet
-                nets[f"ParserNet {net.arch}"][net.garment_class] = net
+            content = load_checkpoint(checkpoint)
+            config = content["config"]
+            method = table_method(config)
+            if method is None:  # the regressors and the body network fill no column
+                continue
+            nets[method][config["garment_class"]] = load_network(
+                config, content.get("identity", {}), content["model"], body, str(checkpoint)
+            )
     if args.pretrained:
         for name in pretrained_classes("sizer"):
             if name not in nets["SizerNet"]:
