@@ -2,15 +2,16 @@
 
 Each file in `sizer/models/weights/` is one trained network, written by
 `sizer.training.export.export_weights` from a training run's checkpoint:
-its resolved config, the identity it was trained for (task, class, body model, architecture), its
-learned parameters only, stored in float16 (the neighbourhoods, cut-out
-weights and template frames are rebuilt from the template, which keeps the
-files small; float16 moves the t-shirt parser's output by 0.002 mm on
-average, 0.05 mm at most, over its validation split), the
-run's last validation metrics and its training time. SizerNet files also
-hold the training split's mean offsets `D` per size (in the template's rest
-frame), a typical garment of each size to start from when only a body is
-known (`sizer recommend --betas`). `docs/models.md` is the model card.
+its resolved config, the identity it was trained for (task, class, body
+model, architecture), its learned parameters only, stored in float16 (the
+neighbourhoods, cut-out weights and template frames are rebuilt from the
+template, which keeps the files small; float16 moves the t-shirt parser's
+output by 0.002 mm on average, 0.05 mm at most, over its validation
+split), the run's last validation metrics and its training time. SizerNet
+files also hold the training split's mean offsets `D` per size (in the
+template's rest frame), a typical garment of each size to start from when
+only a body is known (`sizer recommend --betas`). `docs/models.md` is the
+model card.
 """
 
 from __future__ import annotations
