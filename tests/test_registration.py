@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 import torch
+import trimesh
 
 from sizer import body, io
 from sizer.data import read_manifest
@@ -193,7 +194,13 @@ def test_a_bare_body_gets_small_offsets(model: body.BodyModel, samples: list[Any
     sample = samples[0]
     scan_vertices, scan_faces = scan_like(sample["body"], model.faces.numpy(), seed=5)
     capture = scanner_mesh(scan_vertices, scan_faces, _joints(model, sample), seed=9)
-    registration = register(capture.vertices, capture.faces, body=model)
+    # As a user holding the scan in trimesh would pass it.
+    scan = trimesh.Trimesh(capture.vertices, capture.faces, process=False)
+    registration = register(scan, body=model)
+    as_trimesh = registration.to_trimesh()
+    np.testing.assert_array_equal(as_trimesh.vertices, registration.vertices)
+    np.testing.assert_array_equal(as_trimesh.faces, model.faces.numpy())
+    np.testing.assert_array_equal(registration.body_mesh().vertices, registration.body_vertices)
     assert 1000 * registration.body_residuals.mean() <= 5.0
     offsets = np.linalg.norm(registration.vertices - registration.body_vertices, axis=1)
     assert 1000 * offsets.mean() <= 5.0
@@ -204,7 +211,7 @@ def test_a_depth_cloud_registers(model: body.BodyModel, samples: list[Any]) -> N
     sample = samples[1]
     capture = depth_cloud(sample["registration"], model.faces.numpy(), seed=3)
     assert capture.faces is None
-    registration = register(capture.vertices, None, body=model)
+    registration = register(trimesh.PointCloud(capture.vertices), body=model)
     assert 1000 * registration.residuals.mean() <= 10.0
     assert _facing_error(registration, capture, sample["pose"]) < 30.0
 

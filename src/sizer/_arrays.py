@@ -9,6 +9,12 @@ CPU torch tensors (any dtype, bfloat16 included) are accepted wherever
 arrays are. Scalar arguments go through `count` and `number`, so a
 negative, huge, fractional or NaN value is a ValueError too, never an
 OverflowError from the binding or numpy.
+
+Mesh objects — a sizer `Mesh`, a `trimesh.Trimesh`, anything with
+`vertices` and `faces` — are accepted wherever a function takes
+`vertices, faces` (`mesh_arrays`), and point-set objects (those, and a
+`trimesh.PointCloud`) wherever it takes points. They are recognised by
+their attributes, so trimesh is never imported here.
 """
 
 from __future__ import annotations
@@ -19,6 +25,60 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import DTypeLike, NDArray
+
+
+def _is_array(value: Any) -> bool:
+    return isinstance(value, np.ndarray) or (hasattr(value, "detach") and hasattr(value, "cpu"))
+
+
+def mesh_parts(value: Any) -> tuple[Any, Any] | None:
+    """`(vertices, faces)` of a mesh object, or None for anything else."""
+    if _is_array(value):
+        return None
+    vertices, faces = getattr(value, "vertices", None), getattr(value, "faces", None)
+    if vertices is None or faces is None:
+        return None
+    return vertices, faces
+
+
+def vertices_of(value: Any) -> Any:
+    """The coordinates of a mesh or point-cloud object; any other value as is."""
+    if _is_array(value) or isinstance(value, list | tuple):
+        return value
+    vertices = getattr(value, "vertices", None)
+    return value if vertices is None else vertices
+
+
+def mesh_arrays(vertices: Any, faces: Any | None, *rest: Any) -> tuple[Any, ...]:
+    """The arguments of a function called either as `f(vertices, faces,
+    *rest)` or as `f(mesh, *rest)`: returns `(vertices, faces, *rest)`.
+
+    Given a mesh object in place of the vertices, the positional arguments
+    after it have landed one place to the right of where they belong
+    (`closest_points(mesh, points)` puts the points into `faces`), so they
+    move back one place; `rest`'s last slot is then empty.
+
+    Raises:
+        ValueError: faces missing beside plain vertices, or given both as
+            a mesh and as an array.
+    """
+    parts = mesh_parts(vertices)
+    if parts is None:
+        if faces is None:
+            raise ValueError("faces are missing: pass vertices and faces, or one mesh")
+        return (vertices, faces, *rest)
+    if faces is not None:
+        if not rest or rest[-1] is not None:
+            raise ValueError("pass either a mesh or vertices and faces, not both")
+        rest = (faces, *rest[:-1])
+    return (*parts, *rest)
+
+
+def required(value: Any, name: str) -> Any:
+    """`value`, or a ValueError naming the missing argument."""
+    if value is None:
+        raise ValueError(f"{name} is missing")
+    return value
 
 
 def to_numpy(value: Any, name: str) -> NDArray[Any]:
@@ -56,8 +116,9 @@ def float_array(
 
 
 def points(value: Any, name: str, *, batched: bool | None = None) -> NDArray[np.float32]:
-    """Points `(N, 3)`, or `(B, N, 3)` when `batched`; either when None."""
-    array = to_numpy(value, name)
+    """Points `(N, 3)`, or `(B, N, 3)` when `batched`; either when None. A
+    mesh or point-cloud object gives its vertices."""
+    array = to_numpy(vertices_of(value), name)
     _require_real(array, name)
     if batched is None:
         if array.ndim not in (2, 3):

@@ -3,6 +3,10 @@
 Vertex order and unreferenced vertices are kept exactly as in the file, so a
 registration's per-vertex correspondence survives a load. Polygons are
 fan-triangulated. Saving then loading gives bit-identical float32 vertices.
+
+`Mesh.from_trimesh` and `Mesh.to_trimesh` convert to and from
+`trimesh.Trimesh` with the vertex order kept (trimesh's merging and
+reordering are off), so correspondences survive the trip.
 """
 
 from __future__ import annotations
@@ -10,14 +14,17 @@ from __future__ import annotations
 import logging
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sizer import _arrays, _core
 
-__all__ = ["Mesh", "load_mesh", "save_mesh"]
+if TYPE_CHECKING:
+    import trimesh
+
+__all__ = ["Mesh", "as_mesh", "load_mesh", "save_mesh"]
 
 logger = logging.getLogger(__name__)
 
@@ -69,6 +76,60 @@ class Mesh:
     def num_faces(self) -> int:
         return len(self.faces)
 
+    @classmethod
+    def from_trimesh(cls, mesh: trimesh.Trimesh) -> Mesh:
+        """The vertices and faces of a `trimesh.Trimesh`, in its order, with
+        its per-vertex texture coordinates when it has them. Normals are
+        left out: trimesh computes them on demand, they are not data."""
+        parts = _arrays.mesh_parts(mesh)
+        if parts is None:
+            raise ValueError(f"mesh: expected a trimesh.Trimesh, got {type(mesh).__name__}")
+        vertices, faces = parts
+        uv = getattr(getattr(mesh, "visual", None), "uv", None)
+        if uv is not None and len(uv) == len(vertices):
+            return cls(vertices, faces, uvs=uv, uv_faces=faces)
+        return cls(vertices, faces)
+
+    def to_trimesh(self) -> trimesh.Trimesh:
+        """This mesh as a `trimesh.Trimesh` (float64 vertices, int64 faces,
+        the same order; the normals and per-vertex UVs carried over). UVs
+        with seams (several per vertex) need split vertices, which would
+        break the order, so they are left out with a warning.
+
+        Raises:
+            ImportError: trimesh is not installed (`pip install 'sizer[trimesh]'`).
+        """
+        try:
+            import trimesh
+        except ImportError as error:
+            raise ImportError("to_trimesh needs trimesh: pip install 'sizer[trimesh]'") from error
+        visual = None
+        if self.uvs is not None:
+            per_vertex = self.uv_faces is not None and np.array_equal(self.uv_faces, self.faces)
+            if per_vertex and len(self.uvs) == self.num_vertices:
+                visual = trimesh.visual.TextureVisuals(uv=self.uvs)
+            else:
+                logger.warning("to_trimesh: UVs with seams need split vertices; not carried over")
+        return trimesh.Trimesh(
+            vertices=self.vertices,
+            faces=self.faces,
+            vertex_normals=self.normals,
+            visual=visual,
+            process=False,
+            validate=False,
+        )
+
+
+def as_mesh(value: Any, faces: Any | None = None) -> Mesh:
+    """A `Mesh` from a mesh object (a `Mesh`, a `trimesh.Trimesh`, anything
+    with `vertices` and `faces`) or from vertices and faces."""
+    if isinstance(value, Mesh) and faces is None:
+        return value
+    if faces is None and _arrays.mesh_parts(value) is not None and hasattr(value, "visual"):
+        return Mesh.from_trimesh(value)
+    vertices, faces = _arrays.mesh_arrays(value, faces)
+    return Mesh(vertices, faces)
+
 
 def _path(path: Any) -> str:
     try:
@@ -101,20 +162,14 @@ def save_mesh(
 ) -> None:
     """Write a mesh as `.obj` or `.ply` (by suffix).
 
-    Call as `save_mesh(path, mesh)` or `save_mesh(path, vertices, faces)`.
+    Call as `save_mesh(path, mesh)` (a `Mesh` or a `trimesh.Trimesh`) or
+    `save_mesh(path, vertices, faces)`.
     `binary` selects binary little-endian PLY (default) or ascii; OBJ is
     always text. PLY stores texture coordinates per vertex only, so a mesh
     whose UVs have seams is written to PLY without them (with a warning).
     The file is written under a temporary name and renamed into place.
     """
-    if isinstance(mesh_or_vertices, Mesh):
-        if faces is not None:
-            raise ValueError("pass either a Mesh or vertices and faces, not both")
-        mesh = mesh_or_vertices
-    else:
-        if faces is None:
-            raise ValueError("save_mesh(path, vertices, faces): faces are missing")
-        mesh = Mesh(mesh_or_vertices, faces)
+    mesh = as_mesh(mesh_or_vertices, faces)
     uvs, uv_faces = mesh.uvs, mesh.uv_faces
     if (
         uvs is not None

@@ -52,19 +52,22 @@ def heat_colors(values: Any, vmax: float | None = None) -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class ViewerLayer:
     """One mesh in the viewer: a name, vertices (V, 3) in metres, faces
-    (F, 3), and either one RGB colour in [0, 1] or per-vertex colours
-    (V, 3) (e.g. `heat_colors`); `legend` describes a heat map's range."""
+    (F, 3) (or a mesh object as `vertices`, a sizer `Mesh` or a
+    `trimesh.Trimesh`, and no faces), and either one RGB colour in [0, 1] or
+    per-vertex colours (V, 3) (e.g. `heat_colors`); `legend` describes a
+    heat map's range."""
 
     name: str
     vertices: Any
-    faces: Any
+    faces: Any = None
     color: tuple[float, float, float] | Any = (0.8, 0.8, 0.8)
     legend: str = ""
 
 
 def _payload(layer: ViewerLayer) -> dict[str, Any]:
-    vertices = _arrays.points(layer.vertices, f"{layer.name}: vertices", batched=False)
-    faces = _arrays.faces(layer.faces, len(vertices))
+    vertices, faces = _arrays.mesh_arrays(layer.vertices, layer.faces)
+    vertices = _arrays.points(vertices, f"{layer.name}: vertices", batched=False)
+    faces = _arrays.faces(faces, len(vertices))
     colors = np.asarray(layer.color, dtype=np.float64)
     if colors.shape not in ((3,), (len(vertices), 3)):
         raise ValueError(

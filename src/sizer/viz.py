@@ -43,8 +43,13 @@ class Layer:
     inflate: float = 0.0
 
 
-def _layer(value: Layer | tuple[Any, Any]) -> Layer:
-    layer = value if isinstance(value, Layer) else Layer(*value)
+def _layer(value: Any) -> Layer:
+    """A Layer from a Layer, a (vertices, faces) pair or a mesh object."""
+    if isinstance(value, Layer):
+        layer = value
+    else:
+        parts = _arrays.mesh_parts(value)
+        layer = Layer(*(value if parts is None else parts))
     vertices = _arrays.points(layer.vertices, "vertices", batched=False)
     faces = _arrays.faces(layer.faces, len(vertices))
     if layer.inflate:
@@ -53,7 +58,7 @@ def _layer(value: Layer | tuple[Any, Any]) -> Layer:
 
 
 def render(
-    layers: Sequence[Layer | tuple[Any, Any]],
+    layers: Sequence[Any],
     view: str = "front",
     size: int = 512,
     background: tuple[int, int, int] = (255, 255, 255),
@@ -61,6 +66,8 @@ def render(
 ) -> Image.Image:
     """Render `layers` (later ones drawn over earlier ones where they tie in
     depth) seen from `view` ("front", "side" or "back") as a square image.
+    A layer is a `Layer`, a `(vertices, faces)` pair or a mesh object (a
+    sizer `Mesh`, a `trimesh.Trimesh`), drawn grey.
 
     `bounds` (min, max corners) fixes the framing across images; by default
     it is the layers' bounding box.
@@ -121,11 +128,11 @@ def render(
 
 def save_views(
     path: str | os.PathLike[str],
-    layers: Sequence[Layer | tuple[Any, Any]],
+    layers: Sequence[Any],
     views: Sequence[str] = ("front", "side"),
     size: int = 512,
 ) -> None:
-    """Render several views side by side into one PNG."""
+    """Render several views of `layers` (as in `render`) side by side into one PNG."""
     prepared = [_layer(layer) for layer in layers]
     stacked = np.concatenate([layer.vertices for layer in prepared])
     bounds = (stacked.min(0), stacked.max(0))
@@ -139,18 +146,23 @@ def save_views(
 def save_heatmap(
     path: str | os.PathLike[str],
     vertices: Any,
-    faces: Any,
-    values: Any,
-    label: str,
+    faces: Any | None = None,
+    values: Any = None,
+    label: str | None = None,
     vmax: float | None = None,
-    context: Sequence[Layer | tuple[Any, Any]] = (),
+    context: Sequence[Any] = (),
     views: Sequence[str] = ("front", "side", "back"),
     size: int = 512,
 ) -> None:
     """A heat map of per-vertex `values` (V,) (e.g. the change between two
     sizes, in mm) on a mesh, with grey `context` meshes behind it, several
-    views side by side and a colour bar from 0 to `vmax` named `label`."""
+    views side by side and a colour bar from 0 to `vmax` named `label`. A
+    mesh object may stand for vertices and faces:
+    `save_heatmap(path, mesh, values, label)`."""
     from sizer.viewer import heat_colors
+
+    vertices, faces, values, label = _arrays.mesh_arrays(vertices, faces, values, label)
+    values, label = _arrays.required(values, "values"), _arrays.required(label, "label")
 
     scalars = np.asarray(values, dtype=np.float64)
     top = float(scalars.max()) if vmax is None else float(vmax)

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.apps.session import Session
 from sizer.body import BodyModel
 from sizer.garments import template, visible_skin
@@ -23,6 +24,11 @@ from sizer.models import (
     regressed_smooth_body,
 )
 from sizer.models.body_parser import BODY
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from sizer.io import Mesh
 
 __all__ = ["ParsedMesh", "check_registration", "parse_mesh"]
 
@@ -38,6 +44,8 @@ class ParsedMesh:
     smooth_body: (V, 3) the smooth body `M(β̂, θ̂, 0)` moved by `trans`.
     body: (V, 3) the body under the clothing, `f^B`.
     garments: class -> (m, 3) each parsed garment layer, `f^g`.
+    body_faces: (F, 3) int32 the body model's triangles (of `body` and
+        `smooth_body`); garment_faces: class -> its template's triangles.
     """
 
     betas: NDArray[np.float64]
@@ -46,12 +54,42 @@ class ParsedMesh:
     smooth_body: NDArray[np.float64]
     body: NDArray[np.float64]
     garments: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    body_faces: NDArray[np.int32] = field(default_factory=lambda: np.zeros((0, 3), np.int32))
+    garment_faces: dict[str, NDArray[np.int32]] = field(default_factory=dict)
+
+    def meshes(self) -> dict[str, Mesh]:
+        """Every layer as a `sizer.io.Mesh`: "body", "smooth_body" and each
+        garment class."""
+        from sizer.io import Mesh
+
+        layers = {
+            "body": Mesh(self.body.astype(np.float32), self.body_faces),
+            "smooth_body": Mesh(self.smooth_body.astype(np.float32), self.body_faces),
+        }
+        for name, garment in self.garments.items():
+            layers[name] = Mesh(garment.astype(np.float32), self.garment_faces[name])
+        return layers
+
+    def to_trimesh(self) -> trimesh.Scene:
+        """The body under the clothing and the garments as one
+        `trimesh.Scene`, its geometry named "body" and by garment class
+        (each a Trimesh in its template's vertex order)."""
+        try:
+            import trimesh
+        except ImportError as error:
+            raise ImportError("to_trimesh needs trimesh: pip install 'sizer[trimesh]'") from error
+        scene = trimesh.Scene()
+        for name, mesh in self.meshes().items():
+            if name != "smooth_body":
+                scene.add_geometry(mesh.to_trimesh(), node_name=name, geom_name=name)
+        return scene
 
 
 def check_registration(vertices: Any, body: BodyModel, name: str = "mesh") -> NDArray[np.float32]:
-    """`vertices` as (V, 3) float32, or a ValueError saying that the mesh
-    must be registered to `body` (same vertex count and order)."""
-    array = np.asarray(vertices, dtype=np.float32)
+    """`vertices` (or a mesh object's) as (V, 3) float32, or a ValueError
+    saying that the mesh must be registered to `body` (same vertex count
+    and order)."""
+    array = np.asarray(_arrays.vertices_of(vertices), dtype=np.float32)
     if array.ndim != 2 or array.shape[1] != 3:
         raise ValueError(f"{name}: expected (V, 3) vertices, got shape {array.shape}")
     if len(array) != body.num_vertices:
@@ -76,7 +114,9 @@ def parse_mesh(
 ) -> ParsedMesh:
     """Parse `registration` (V, 3), a clothed mesh registered to `body`
     (default: the embedded body model), into the garments of
-    `garment_classes` (at most one upper and one lower) and the body.
+    `garment_classes` (at most one upper and one lower) and the body. Any
+    mesh object in the body's vertex order serves (a `trimesh.Trimesh`, a
+    sizer `Mesh`, a `Registration`).
 
     Networks not given are the session's (the shipped ones); `parsers`
     maps a class to its ParserNet (and "body" to the BodyParserNet).
@@ -110,4 +150,8 @@ def parse_mesh(
         smooth_body=smooth[0].double().numpy(),
         body=under[0].double().numpy(),
         garments=garments,
+        body_faces=model.faces.numpy().astype(np.int32),
+        garment_faces={
+            name: template(name, model).faces.astype(np.int32) for name in garment_classes
+        },
     )

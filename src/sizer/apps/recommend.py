@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.apps.resize import check_betas, check_pose, check_size, resize_on, sizer_net_for
 from sizer.apps.session import Session
 from sizer.body import BodyModel
@@ -85,9 +86,9 @@ def recommend(
 ) -> Recommendation:
     """Recommend a size of `garment_class` for the body `betas` (S,) in
     `pose` (J, 3; default A-pose) at `trans` (3,; default 0). `garment`
-    (m, 3) is the person's own garment in `size_in` (e.g. parsed from a
-    scan); without one, the training data's mean garment of `size_in` on
-    this body stands in.
+    (m, 3) (or a mesh object in its template's order) is the person's own
+    garment in `size_in` (e.g. parsed from a scan); without one, the
+    training data's mean garment of `size_in` on this body stands in.
 
     The body is skinned once and its BVH built once, whatever the number of
     sizes: every size is predicted in one batch on that skinning and
@@ -104,7 +105,7 @@ def recommend(
     if garment is None:
         offsets = _typical(network, "mean_offsets")[index_in][None]
         garment = posed.frame(tpl).pose(offsets)[0].numpy()
-    vertices_in = np.asarray(garment, dtype=np.float32)
+    vertices_in = np.asarray(_arrays.vertices_of(garment), dtype=np.float32)
     if vertices_in.shape != (tpl.num_vertices, 3):
         raise ValueError(
             f"garment: expected ({tpl.num_vertices}, 3) for the {garment_class} template, "

@@ -12,6 +12,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.apps.parse import ParsedMesh, parse_mesh
 from sizer.apps.session import PosedBody, Session
 from sizer.body import BodyModel
@@ -122,14 +123,15 @@ def resize_garment(
     trans: Any | None = None,
     session: Session | None = None,
 ) -> dict[str, NDArray[np.float64]]:
-    """`garment` (m, 3), of class `garment_class` in `size_in` on the body
-    `betas` (S,), `pose` (J, 3) (default: the A-pose) and `trans` (3,)
-    (default: 0), in each size of `sizes_out`: {size: (m, 3)}. `net`
-    defaults to the session's (shipped) SizerNet."""
+    """`garment` (m, 3) (or a mesh object in its template's order), of
+    class `garment_class` in `size_in` on the body `betas` (S,), `pose`
+    (J, 3) (default: the A-pose) and `trans` (3,) (default: 0), in each size
+    of `sizes_out`: {size: (m, 3)}. `net` defaults to the session's
+    (shipped) SizerNet."""
     session = session if session is not None else Session(body)
     model = session.body
     tpl = template(garment_class, model)
-    vertices = np.asarray(garment, dtype=np.float32)
+    vertices = np.asarray(_arrays.vertices_of(garment), dtype=np.float32)
     if vertices.shape != (tpl.num_vertices, 3):
         raise ValueError(
             f"garment has {vertices.shape[0] if vertices.ndim == 2 else vertices.shape} "

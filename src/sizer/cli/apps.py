@@ -87,17 +87,13 @@ def _parse(args: argparse.Namespace) -> int:
     from sizer import io
     from sizer.apps import parse_mesh
     from sizer.body import default_body
-    from sizer.garments import template
 
     body = default_body()
     classes = _classes(args)
     parsed = parse_mesh(_registered_mesh(args.mesh, body, args.out), classes, body)
     args.out.mkdir(parents=True, exist_ok=True)
-    faces = body.faces.numpy()
-    io.save_mesh(args.out / "body.obj", parsed.body, faces)
-    io.save_mesh(args.out / "smooth_body.obj", parsed.smooth_body, faces)
-    for name, garment in parsed.garments.items():
-        io.save_mesh(args.out / f"{name}.obj", garment, template(name, body).faces)
+    for name, mesh in parsed.meshes().items():
+        io.save_mesh(args.out / f"{name}.obj", mesh)
     values = {
         "betas": parsed.betas.tolist(),
         "pose": parsed.pose.tolist(),
@@ -142,12 +138,11 @@ def _resize_mesh(args: argparse.Namespace) -> int:
     registration = _registered_mesh(args.mesh, body, args.out)
     result = resize_mesh(registration, classes, args.to, args.size_in, body)
     args.out.mkdir(parents=True, exist_ok=True)
-    io.save_mesh(args.out / "body.obj", result.parsed.body, body.faces.numpy())
+    parsed_meshes = result.parsed.meshes()
+    io.save_mesh(args.out / "body.obj", parsed_meshes["body"])
     written = ["body.obj"]
     for name, sizes in result.garments.items():
-        io.save_mesh(
-            args.out / f"{name}.obj", result.parsed.garments[name], template(name, body).faces
-        )
+        io.save_mesh(args.out / f"{name}.obj", parsed_meshes[name])
         written.append(f"{name}.obj")
         for size, vertices in sizes.items():
             io.save_mesh(args.out / f"{name}-{size}.obj", vertices, template(name, body).faces)

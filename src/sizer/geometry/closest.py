@@ -37,11 +37,13 @@ class MeshBVH:
     queried many times. Queries run in parallel without the GIL.
 
     Args:
-        vertices: (V, 3) vertex positions.
+        vertices: (V, 3) vertex positions, or a mesh object (a sizer `Mesh`,
+            a `trimesh.Trimesh`) with `faces` left out.
         faces: (F, 3) vertex indices, F >= 1.
     """
 
-    def __init__(self, vertices: Any, faces: Any) -> None:
+    def __init__(self, vertices: Any, faces: Any | None = None) -> None:
+        vertices, faces = _arrays.mesh_arrays(vertices, faces)
         vertices = _arrays.points(vertices, "vertices", batched=False)
         _arrays.require_nonempty(vertices, "vertices")
         faces = _arrays.faces(faces, len(vertices))
@@ -86,25 +88,32 @@ def _batched_args(
     return vertices, faces, points
 
 
-def closest_points(vertices: Any, faces: Any, points: Any) -> ClosestPoints:
+def closest_points(vertices: Any, faces: Any | None = None, points: Any = None) -> ClosestPoints:
     """Closest surface points, for one mesh or a batch sharing `faces`.
 
     Args:
-        vertices: (V, 3) one mesh, or (B, V, 3) a batch of meshes.
+        vertices: (V, 3) one mesh, or (B, V, 3) a batch of meshes; or a mesh
+            object (a sizer `Mesh`, a `trimesh.Trimesh`): `closest_points(mesh, points)`.
         faces: (F, 3) shared by every mesh of the batch.
         points: (P, 3) queries, or (B, P, 3): set b against mesh b.
 
     Batches build one BVH per mesh and run the meshes in parallel.
     """
+    vertices, faces, points = _arrays.mesh_arrays(vertices, faces, points)
+    points = _arrays.required(points, "points")
     vertex_array = _arrays.points(vertices, "vertices")
     if vertex_array.ndim == 2:
         return MeshBVH(vertex_array, faces).closest_points(points)
     return ClosestPoints(*_core.closest_points_batched(*_batched_args(vertex_array, faces, points)))
 
 
-def signed_distances(vertices: Any, faces: Any, points: Any) -> NDArray[np.float32]:
-    """Signed distances (negative inside), for one mesh or a batch; shapes as
-    in `closest_points`, result (P,) or (B, P)."""
+def signed_distances(
+    vertices: Any, faces: Any | None = None, points: Any = None
+) -> NDArray[np.float32]:
+    """Signed distances (negative inside), for one mesh or a batch; arguments
+    as in `closest_points`, result (P,) or (B, P)."""
+    vertices, faces, points = _arrays.mesh_arrays(vertices, faces, points)
+    points = _arrays.required(points, "points")
     vertex_array = _arrays.points(vertices, "vertices")
     if vertex_array.ndim == 2:
         return MeshBVH(vertex_array, faces).signed_distances(points)

@@ -1,5 +1,6 @@
 """Surface area, normals and per-vertex error, for one mesh `(V, 3)` or a
-batch `(B, V, 3)` sharing one face array."""
+batch `(B, V, 3)` sharing one face array; a mesh object (a sizer `Mesh`, a
+`trimesh.Trimesh`) may stand for vertices and faces."""
 
 from __future__ import annotations
 
@@ -13,15 +14,18 @@ from sizer import _arrays, _core
 __all__ = ["face_normals", "surface_area", "vertex_error", "vertex_normals"]
 
 
-def _mesh_args(vertices: Any, faces: Any) -> tuple[NDArray[np.float32], NDArray[np.int32], bool]:
+def _mesh_args(
+    vertices: Any, faces: Any | None
+) -> tuple[NDArray[np.float32], NDArray[np.int32], bool]:
     """Vertices as a (B, V, 3) batch, the faces, and whether the input was one mesh."""
+    vertices, faces = _arrays.mesh_arrays(vertices, faces)
     array = _arrays.points(vertices, "vertices")
     single = array.ndim == 2
     batch = array[None] if single else array
     return batch, _arrays.faces(faces, batch.shape[1]), single
 
 
-def surface_area(vertices: Any, faces: Any) -> float | NDArray[np.float64]:
+def surface_area(vertices: Any, faces: Any | None = None) -> float | NDArray[np.float64]:
     """Total surface area: a float for one mesh, (B,) float64 for a batch.
     Summed in float64; zero-area faces contribute zero."""
     batch, faces, single = _mesh_args(vertices, faces)
@@ -29,7 +33,7 @@ def surface_area(vertices: Any, faces: Any) -> float | NDArray[np.float64]:
     return float(areas[0]) if single else areas
 
 
-def face_normals(vertices: Any, faces: Any) -> NDArray[np.float32]:
+def face_normals(vertices: Any, faces: Any | None = None) -> NDArray[np.float32]:
     """Unit normals by the right-hand rule, (F, 3) or (B, F, 3); zero for
     zero-area faces."""
     batch, faces, single = _mesh_args(vertices, faces)
@@ -37,7 +41,7 @@ def face_normals(vertices: Any, faces: Any) -> NDArray[np.float32]:
     return normals[0] if single else normals
 
 
-def vertex_normals(vertices: Any, faces: Any) -> NDArray[np.float32]:
+def vertex_normals(vertices: Any, faces: Any | None = None) -> NDArray[np.float32]:
     """Area-weighted unit vertex normals, (V, 3) or (B, V, 3): the normalised
     sum of the (unnormalised) normals of the faces around each vertex; zero
     for vertices no face uses."""

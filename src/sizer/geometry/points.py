@@ -32,7 +32,8 @@ class PointTree:
     Queries run in parallel without the GIL.
 
     Args:
-        points: (N, 3) finite points, N >= 1.
+        points: (N, 3) finite points, N >= 1, or a point-set object (a
+            `trimesh.PointCloud`, a mesh: its vertices).
     """
 
     def __init__(self, points: Any) -> None:
@@ -76,10 +77,17 @@ def cloud_normals(points: Any, k: int = 12, towards: Any | None = None) -> NDArr
     return result
 
 
-def mesh_components(faces: Any, num_vertices: int) -> NDArray[np.int64]:
+def mesh_components(faces: Any, num_vertices: int | None = None) -> NDArray[np.int64]:
     """Connected-component label (V,) of every vertex, joined by shared
     faces and numbered 0.. in order of first appearance (an unused vertex
-    is a component of its own)."""
+    is a component of its own). `faces` may be a mesh object, which gives
+    `num_vertices` too."""
+    parts = _arrays.mesh_parts(faces)
+    if parts is not None:
+        if num_vertices is None:
+            num_vertices = len(_arrays.points(parts[0], "vertices", batched=False))
+        faces = parts[1]
+    num_vertices = _arrays.required(num_vertices, "num_vertices")
     num_vertices = _arrays.count(num_vertices, "num_vertices")
     triangles = _arrays.faces(faces, num_vertices)
     labels: NDArray[np.int64] = _core.mesh_components(triangles, num_vertices)

@@ -19,7 +19,11 @@ __all__ = ["girth", "hull_perimeter", "plane_basis", "plane_section"]
 
 
 def plane_section(
-    vertices: Any, faces: Any, point: Any, normal: Any, face_mask: Any | None = None
+    vertices: Any,
+    faces: Any | None = None,
+    point: Any = None,
+    normal: Any = None,
+    face_mask: Any | None = None,
 ) -> NDArray[np.float64]:
     """Points (N, 3) float64 where mesh edges cross the plane through `point`
     with `normal`: one per crossing edge of every face the plane cuts (an
@@ -27,10 +31,13 @@ def plane_section(
     count as above it, so no crossing is lost or doubled within a face.
 
     Args:
-        vertices: (V, 3); faces: (F, 3).
+        vertices: (V, 3); faces: (F, 3); or a mesh object in their place:
+            `plane_section(mesh, point, normal)`.
         point, normal: (3,) the plane (the normal need not be unit).
         face_mask: optional (F,) bool: only these faces are cut.
     """
+    vertices, faces, point, normal = _arrays.mesh_arrays(vertices, faces, point, normal)
+    point, normal = _arrays.required(point, "point"), _arrays.required(normal, "normal")
     points = _arrays.points(vertices, "vertices").astype(np.float64)
     if points.ndim != 2:
         raise ValueError(f"vertices: expected shape (V, 3), got {points.shape}")
@@ -78,16 +85,19 @@ def hull_perimeter(points: Any) -> float:
 
 def girth(
     vertices: Any,
-    faces: Any,
-    point: Any,
-    normal: Any,
+    faces: Any | None = None,
+    point: Any = None,
+    normal: Any = None,
     radius: float = np.inf,
     face_mask: Any | None = None,
 ) -> float:
     """Tape-measure girth (same units as `vertices`): the convex-hull
     perimeter of the section by the plane through `point` with `normal`,
     counting only crossings within `radius` of `point` (and, optionally,
-    only faces in `face_mask`). 0 where the plane misses the mesh."""
+    only faces in `face_mask`). 0 where the plane misses the mesh. A mesh
+    object may stand for vertices and faces: `girth(mesh, point, normal)`."""
+    vertices, faces, point, normal = _arrays.mesh_arrays(vertices, faces, point, normal)
+    point, normal = _arrays.required(point, "point"), _arrays.required(normal, "normal")
     origin, direction = _plane(point, normal)
     section = plane_section(vertices, faces, origin, direction, face_mask)
     if not radius > 0:  # NaN fails this too

@@ -46,10 +46,13 @@ def body_like(
 
 
 def sample_surface(
-    vertices: Any, faces: Any, count: int, seed: int = 0
+    vertices: Any, faces: Any | None = None, count: int | None = None, seed: int = 0
 ) -> tuple[NDArray[np.float32], NDArray[np.int64]]:
     """`count` points uniformly distributed over the surface (by area), and
-    the face each lies on: `(points (count, 3), face_ids (count,))`."""
+    the face each lies on: `(points (count, 3), face_ids (count,))`. A mesh
+    object may stand for vertices and faces: `sample_surface(mesh, count)`."""
+    vertices, faces, count = _arrays.mesh_arrays(vertices, faces, count)
+    count = _arrays.required(count, "count")
     vertices = _arrays.points(vertices, "vertices", batched=False)
     faces = _arrays.faces(faces, len(vertices))
     count = _arrays.count(count, "count")
@@ -73,11 +76,18 @@ def sample_surface(
 
 
 def points_near_surface(
-    vertices: Any, faces: Any, count: int, max_offset: float = 0.03, seed: int = 0
+    vertices: Any,
+    faces: Any | None = None,
+    count: int | None = None,
+    max_offset: float = 0.03,
+    seed: int = 0,
 ) -> NDArray[np.float32]:
     """`count` points within `max_offset` of the surface: uniform surface
     samples moved along the interpolated vertex normal by a uniform offset in
-    `[-max_offset, max_offset]` (inside and outside)."""
+    `[-max_offset, max_offset]` (inside and outside). A mesh object may
+    stand for vertices and faces: `points_near_surface(mesh, count)`."""
+    vertices, faces, count = _arrays.mesh_arrays(vertices, faces, count)
+    count = _arrays.required(count, "count")
     vertices = _arrays.points(vertices, "vertices", batched=False)
     faces = _arrays.faces(faces, len(vertices))
     max_offset = _arrays.number(max_offset, "max_offset", minimum=0.0)

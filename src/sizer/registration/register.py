@@ -6,12 +6,13 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.body import BodyModel
 from sizer.geometry import MeshBVH
 from sizer.registration.fit import (
@@ -24,6 +25,11 @@ from sizer.registration.fit import (
 )
 from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
 from sizer.registration.scan import PreparedScan, prepare_scan
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from sizer.io import Mesh
 
 __all__ = ["UNEXPLAINED", "Registration", "register"]
 
@@ -41,8 +47,12 @@ class Registration:
     shoulders face the model's way, and moved so the model's translation
     is zero, as in the model's own samples and the SIZER data).
 
+    A registration is a mesh object itself (`vertices`, `faces`): it can be
+    passed wherever a mesh is taken, `parse_mesh` included.
+
     Attributes:
         vertices: (V, 3) the registration M(β, θ, D), the body's topology.
+        faces: (F, 3) int32 the body model's triangles (of both meshes).
         body_vertices: (V, 3) the smooth body M(β, θ) under it; joints:
             (J, 3) its joints.
         betas: (S,); pose: (J, 3) axis-angle, joint 0 the global rotation
@@ -64,6 +74,7 @@ class Registration:
     """
 
     vertices: NDArray[np.float32]
+    faces: NDArray[np.int32]
     body_vertices: NDArray[np.float32]
     joints: NDArray[np.float32]
     betas: NDArray[np.float32]
@@ -86,6 +97,23 @@ class Registration:
         inverse = np.linalg.inv(self.scan_to_body)
         moved: NDArray[np.float64] = np.asarray(points, np.float64) @ inverse[:3, :3].T
         return moved + inverse[:3, 3]
+
+    def mesh(self) -> Mesh:
+        """The registration M(β, θ, D) as a `sizer.io.Mesh` (body frame)."""
+        from sizer.io import Mesh
+
+        return Mesh(self.vertices, self.faces)
+
+    def body_mesh(self) -> Mesh:
+        """The smooth body M(β, θ) under it as a `sizer.io.Mesh`."""
+        from sizer.io import Mesh
+
+        return Mesh(self.body_vertices, self.faces)
+
+    def to_trimesh(self) -> trimesh.Trimesh:
+        """The registration as a `trimesh.Trimesh` (body frame, the body's
+        vertex order); `body_mesh().to_trimesh()` gives the body under it."""
+        return self.mesh().to_trimesh()
 
 
 def _heading(joints: NDArray[np.float64], names: tuple[str, ...]) -> float:
@@ -145,7 +173,9 @@ def register(
     per-vertex offsets (SMPL+D).
 
     Args:
-        vertices: (N, 3) the scan's points, any unit and orientation.
+        vertices: (N, 3) the scan's points, any unit and orientation; or the
+            scan as an object: a mesh (a sizer `Mesh`, a `trimesh.Trimesh`)
+            or a point cloud (a `trimesh.PointCloud`).
         faces: (F, 3) its triangles, or None for a point cloud.
         body: the body model (default: `sizer.body.default_body()`).
         units: "auto", "m", "cm" or "mm"; up: "auto" or "+x" ... "-z".
@@ -161,6 +191,10 @@ def register(
     from sizer import body as body_models
 
     model = body if body is not None else body_models.default_body()
+    parts = _arrays.mesh_parts(vertices)
+    if parts is not None and faces is None:
+        vertices, faces = parts
+    vertices = _arrays.vertices_of(vertices)
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)
@@ -237,6 +271,7 @@ def register(
     seconds["total"] = sum(seconds.values())
     return Registration(
         vertices=registered.astype(np.float32),
+        faces=model_faces,
         body_vertices=smooth.astype(np.float32),
         joints=smooth_out.joints[0].numpy().astype(np.float32),
         betas=body_fit.betas,
