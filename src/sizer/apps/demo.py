@@ -30,6 +30,7 @@ from sizer.apps.session import Session
 from sizer.body import BodyModel, default_body
 from sizer.data.store import Sample
 from sizer.garments import template
+from sizer.geometry import MeshBVH
 from sizer.sizes import SIZES
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer
 from sizer.viz import Layer, render, save_heatmap, save_views
@@ -51,6 +52,7 @@ logger = logging.getLogger(__name__)
 DEMO_OUTFIT = ("t-shirt", "pants")
 SKIN = (0.87, 0.72, 0.62)
 COLOURS = {"upper": (0.22, 0.42, 0.78), "lower": (0.32, 0.32, 0.38)}
+FIT_MAP_MM = 40.0  # the fit map's colour scale: gaps from 0 to this
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,9 @@ class DemoRun:
         resized: class -> size -> the parsed garment resized by SizerNet.
         from_truth: class -> size -> the draped M garment resized.
         advice: class -> the size recommendation on the parsed body.
+        gaps_mm: class -> size -> (m,) each resized garment vertex's
+            signed distance to the parsed body (mm, negative inside): the
+            fit map.
         seconds: stage -> seconds.
     """
 
@@ -87,6 +92,7 @@ class DemoRun:
     resized: dict[str, dict[str, NDArray[np.float64]]]
     from_truth: dict[str, dict[str, NDArray[np.float64]]]
     advice: dict[str, Recommendation]
+    gaps_mm: dict[str, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -150,6 +156,14 @@ def compute_demo(
         name: recommend(name, parsed.betas, parsed.pose, trans=parsed.trans, session=session)
         for name in outfit
     }
+    under = MeshBVH(parsed.body, parsed.body_faces)
+    gaps_mm = {
+        name: {
+            size: 1000.0 * under.signed_distances(garment).astype(np.float64)
+            for size, garment in sizes.items()
+        }
+        for name, sizes in resized_mesh.garments.items()
+    }
     seconds["parse, resize, recommend"] = time.perf_counter() - started
     return DemoRun(
         seed,
@@ -161,6 +175,7 @@ def compute_demo(
         resized_mesh.garments,
         from_truth,
         advice,
+        gaps_mm,
         seconds,
     )
 
@@ -249,18 +264,35 @@ def write_renders(run: DemoRun, folder: Path, body: BodyModel) -> None:
 
 
 def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
-    """`viewer.html`: every mesh, interactive, self-contained."""
+    """`viewer.html`: every mesh, interactive, self-contained; the size
+    switch shows the garments resized to each size, the heat-map toggle
+    their gap to the parsed body (the fit map)."""
     faces = body.faces.numpy()
     layers = [
-        ViewerLayer("input (size M)", run.registration, faces, (0.75, 0.75, 0.75)),
+        ViewerLayer("input (size M)", run.registration, faces, (0.75, 0.75, 0.75), visible=False),
         ViewerLayer("parsed body", run.parsed.body, faces, SKIN),
     ]
     for name in run.outfit:
         tpl = template(name, body)
         colour = COLOURS[tpl.layer]
-        layers.append(ViewerLayer(f"{name} parsed", run.parsed.garments[name], tpl.faces, colour))
+        layers.append(
+            ViewerLayer(
+                f"{name} parsed", run.parsed.garments[name], tpl.faces, colour, visible=False
+            )
+        )
         for size in run.sizes:
-            layers.append(ViewerLayer(f"{name} {size}", run.resized[name][size], tpl.faces, colour))
+            gap = np.clip(run.gaps_mm[name][size], 0.0, None)
+            layers.append(
+                ViewerLayer(
+                    name,
+                    run.resized[name][size],
+                    tpl.faces,
+                    colour,
+                    legend=f"gap to the body, 0 to {FIT_MAP_MM:.0f} mm",
+                    size=size,
+                    heat=heat_colors(gap, FIT_MAP_MM),
+                )
+            )
         change = _change_mm(run, name)
         top = float(np.percentile(change, 99))
         layers.append(
@@ -270,9 +302,10 @@ def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
                 tpl.faces,
                 heat_colors(change, top),
                 legend=f"0 to {top:.0f} mm",
+                visible=False,
             )
         )
-    write_viewer(folder / "viewer.html", layers, title="sizer demo")
+    write_viewer(folder / "viewer.html", layers, title="sizer demo", size="M")
 
 
 def demo_summary(run: DemoRun, body: BodyModel) -> str:
