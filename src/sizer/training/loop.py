@@ -90,7 +90,12 @@ class _Board:
     """TensorBoard scalars (torch's SummaryWriter is untyped)."""
 
     def __init__(self, directory: Path) -> None:
-        from torch.utils.tensorboard import SummaryWriter
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError as error:  # torch's module imports tensorboard
+            raise ImportError(
+                "training logs need tensorboard: pip install 'sizer[train]'"
+            ) from error
 
         self._writer = SummaryWriter(str(directory))  # type: ignore[no-untyped-call]
 
