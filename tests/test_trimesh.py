@@ -166,3 +166,36 @@ def test_parse_takes_a_trimesh_and_gives_a_scene() -> None:
         np.testing.assert_allclose(scene.geometry[name].vertices, layer.vertices)
         np.testing.assert_array_equal(scene.geometry[name].faces, layer.faces)
     np.testing.assert_allclose(scene.geometry["body"].vertices, parsed.body, atol=1e-6)
+
+
+def test_body_measures_and_fit_take_meshes() -> None:
+    from sizer.body import measure
+    from sizer.fit import garment_fit
+    from sizer.registration import prepare_scan
+
+    model = default_body()
+    with torch.no_grad():
+        out = model(betas=model.sample_betas(1, seed=4))
+    vertices, joints = out.vertices[0].numpy(), out.joints[0].numpy()
+    faces = model.faces.numpy()
+    labels = model.region_labels.numpy()
+    body_mesh = trimesh.Trimesh(vertices, faces, process=False)
+    measured = measure(
+        body_mesh, joints=joints, joint_names=model.joint_names, region_labels=labels
+    )
+    assert (
+        measured.as_dict() == measure(vertices, faces, joints, model.joint_names, labels).as_dict()
+    )
+    loose = vertices + 0.01 * geometry.vertex_normals(vertices, faces)
+    garment = trimesh.Trimesh(loose, faces, process=False)
+    fit = garment_fit(garment, body_mesh, measured)
+    assert fit.as_dict() == garment_fit(loose, faces, vertices, faces, measured).as_dict()
+    # Pushed out 10 mm along the normals: less where the body is concave.
+    assert 8.0 < fit.mean_gap <= 10.0
+    with pytest.raises(ValueError, match="not both"):
+        garment_fit(garment, body_mesh, measured, faces)
+    cloud = prepare_scan(trimesh.PointCloud(1000 * vertices), seed=1)
+    assert cloud.units == "mm"
+    np.testing.assert_array_equal(
+        cloud.samples, prepare_scan(1000 * vertices, None, seed=1).samples
+    )

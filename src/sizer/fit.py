@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.body.measurements import BodyMeasurements
 from sizer.geometry.closest import MeshBVH
 from sizer.geometry.sections import girth
@@ -85,13 +86,17 @@ def garment_fit(
     garment_vertices: Any,
     garment_faces: Any,
     body_vertices: Any,
-    body_faces: Any,
-    measurements: BodyMeasurements,
+    body_faces: Any = None,
+    measurements: BodyMeasurements | None = None,
     knee_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ankle_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     torso_faces: Any | None = None,
 ) -> Fit:
     """Measure how a draped garment fits its body.
+
+    Call as `garment_fit(garment_vertices, garment_faces, body_vertices,
+    body_faces, measurements)` or with mesh objects (a `trimesh.Trimesh`,
+    a sizer `Mesh`) as `garment_fit(garment, body, measurements)`.
 
     Args:
         garment_vertices, garment_faces: the garment (metres).
@@ -103,6 +108,17 @@ def garment_fit(
         torso_faces: optional (F,) bool: the garment faces that count for
             the torso girths (leave out sleeves that cross those planes).
     """
+    body_mesh = _arrays.mesh_parts(garment_faces)
+    if body_mesh is not None:  # garment_fit(garment, body, measurements, ...)
+        if body_faces is not None or measurements is not None:
+            raise ValueError("pass either two meshes or vertices and faces of each, not both")
+        garment_mesh = _arrays.mesh_parts(garment_vertices)
+        if garment_mesh is None:
+            raise ValueError("garment_fit(garment, body, ...): the garment is no mesh object")
+        measurements = body_vertices
+        (garment_vertices, garment_faces), (body_vertices, body_faces) = garment_mesh, body_mesh
+    measurements = _arrays.required(measurements, "measurements")
+    body_faces = _arrays.required(body_faces, "body_faces")
     vertices = np.asarray(garment_vertices, dtype=np.float64)
     faces = np.asarray(garment_faces, dtype=np.int64)
     body_points = np.asarray(body_vertices, dtype=np.float64)

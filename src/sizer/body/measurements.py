@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.body.data import REGIONS
 from sizer.geometry.sections import girth
 
@@ -108,13 +109,19 @@ def body_frame(joints: NDArray[np.float64], joint_names: tuple[str, ...]) -> NDA
 
 
 def measure(
-    vertices: Any, faces: Any, joints: Any, joint_names: tuple[str, ...], region_labels: Any
+    vertices: Any,
+    faces: Any | None = None,
+    joints: Any = None,
+    joint_names: tuple[str, ...] | None = None,
+    region_labels: Any = None,
 ) -> BodyMeasurements:
     """Measure one body surface.
 
     Args:
         vertices: (V, 3) the body's surface in metres (any pose close to
-            standing: the A-pose or a T-pose).
+            standing: the A-pose or a T-pose); or a mesh object (a
+            `trimesh.Trimesh`, a sizer `Mesh`) in the body model's vertex
+            order: `measure(mesh, joints=..., joint_names=..., region_labels=...)`.
         faces: (F, 3).
         joints: (J, 3) its joints, named by `joint_names` (SMPL's names).
         region_labels: (V,) indices into `sizer.body.REGIONS`.
@@ -122,6 +129,12 @@ def measure(
     Example: `out = model(betas)`; `measure(out.vertices[0], model.faces,
     out.joints[0], model.joint_names, model.region_labels)`.
     """
+    vertices, faces, joints, joint_names, region_labels = _arrays.mesh_arrays(
+        vertices, faces, joints, joint_names, region_labels
+    )
+    joints = _arrays.required(joints, "joints")
+    joint_names = _arrays.required(joint_names, "joint_names")
+    region_labels = _arrays.required(region_labels, "region_labels")
     points = _numpy(vertices, "vertices", (None, 3))
     triangles = _numpy(faces, "faces", (None, 3)).astype(np.int64)
     joint_points = _numpy(joints, "joints", (len(joint_names), 3))

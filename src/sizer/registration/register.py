@@ -12,7 +12,6 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from sizer import _arrays
 from sizer.body import BodyModel
 from sizer.geometry import MeshBVH
 from sizer.registration.fit import (
@@ -191,10 +190,6 @@ def register(
     from sizer import body as body_models
 
     model = body if body is not None else body_models.default_body()
-    parts = _arrays.mesh_parts(vertices)
-    if parts is not None and faces is None:
-        vertices, faces = parts
-    vertices = _arrays.vertices_of(vertices)
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sizer import _arrays
 from sizer.frames import AXES, UNITS
 from sizer.geometry import (
     cloud_components,
@@ -185,7 +186,9 @@ def prepare_scan(
     only, and sample it.
 
     Args:
-        vertices: (V, 3) scan points in any unit and orientation.
+        vertices: (V, 3) scan points in any unit and orientation, or the
+            scan as a mesh or point-cloud object (a `trimesh.Trimesh`, a
+            `trimesh.PointCloud`, a sizer `Mesh`).
         faces: (F, 3) triangles, or None for a point cloud.
         units: "auto" (from the height), "m", "cm" or "mm".
         up: "auto" (the longest axis, sign from the body's shape) or one of
@@ -193,7 +196,10 @@ def prepare_scan(
         samples: points to spread over the surface for fitting.
         seed: fixes the sampling.
     """
-    points = np.asarray(vertices, dtype=np.float64)
+    parts = _arrays.mesh_parts(vertices)
+    if parts is not None and faces is None:
+        vertices, faces = parts
+    points = np.asarray(_arrays.vertices_of(vertices), dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ValueError(f"scan vertices: expected shape (V, 3), got {points.shape}")
     if not np.isfinite(points).all():
