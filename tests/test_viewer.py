@@ -82,11 +82,12 @@ def test_heat_colors_and_bad_input() -> None:
 @pytest.fixture(scope="module")
 def outfit_page(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from sizer.apps import parse_mesh, resize_garment
-    from sizer.apps.demo import COLOURS, SKIN
+    from sizer.apps.demo import COLOURS
     from sizer.body import REGIONS, default_body
     from sizer.garments import template
     from sizer.geometry import MeshBVH, vertex_normals
     from sizer.sizes import SIZES
+    from sizer.viz import SKIN
 
     model = default_body()
     with torch.no_grad():

@@ -26,7 +26,7 @@ from sizer.body.measurements import BodyMeasurements
 from sizer.geometry.closest import MeshBVH
 from sizer.geometry.sections import girth
 
-__all__ = ["Fit", "fold_amplitude", "garment_fit", "smooth_on_mesh"]
+__all__ = ["Fit", "fold_amplitude", "garment_fit", "smooth_on_mesh", "torso_ease"]
 
 OFF_SKIN = 0.02  # m: a vertex this far from the body stands off the skin
 INSIDE = 0.001  # m: a vertex deeper than this is inside the body
@@ -82,6 +82,26 @@ def fold_amplitude(gap: NDArray[np.float64], faces: NDArray[np.int64]) -> float:
     return float(np.std(gap - smooth_on_mesh(gap, faces)))
 
 
+def torso_ease(
+    vertices: Any, faces: Any, measurements: BodyMeasurements, torso_faces: Any | None = None
+) -> dict[str, float]:
+    """Ease (cm) at the chest, waist and hip lines the garment (V, 3), (F, 3)
+    crosses: its girth there minus the body's. `torso_faces` (F,) bool
+    keeps sleeves and hoods, which cross those planes in the A-pose, out
+    of the girths."""
+    points = np.asarray(_arrays.vertices_of(vertices), dtype=np.float64)
+    lm = measurements.landmarks
+    heights = points @ lm.up
+    torso_mask = None if torso_faces is None else np.asarray(torso_faces, dtype=bool)
+    ease = {}
+    for name in ("chest", "waist", "hip"):
+        height = getattr(lm, name)
+        if heights.min() < height < heights.max():
+            around = girth(points, faces, height * lm.up, lm.up, face_mask=torso_mask)
+            ease[name] = around * 100 - getattr(measurements, name)
+    return ease
+
+
 def garment_fit(
     garment_vertices: Any,
     garment_faces: Any,
@@ -123,17 +143,9 @@ def garment_fit(
     faces = np.asarray(garment_faces, dtype=np.int64)
     body_points = np.asarray(body_vertices, dtype=np.float64)
     body_triangles = np.asarray(body_faces, dtype=np.int64)
-    lm = measurements.landmarks
-    up = lm.up
+    up = measurements.landmarks.up
     heights = vertices @ up
-    torso_mask = None if torso_faces is None else np.asarray(torso_faces, dtype=bool)
-    ease = {}
-    for name in ("chest", "waist", "hip"):
-        height = getattr(lm, name)
-        if heights.min() < height < heights.max():
-            point = height * up
-            around = girth(vertices, faces, point, up, face_mask=torso_mask)
-            ease[name] = around * 100 - getattr(measurements, name)
+    ease = torso_ease(vertices, faces, measurements, torso_faces)
     signed = MeshBVH(body_points, body_triangles).signed_distances(vertices).astype(np.float64)
     distance = np.abs(signed)
     below_knee = np.nan

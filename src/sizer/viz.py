@@ -19,7 +19,7 @@ from PIL import Image, ImageDraw
 from sizer import _arrays
 from sizer.geometry import vertex_normals
 
-__all__ = ["VIEWS", "Layer", "render", "save_heatmap", "save_views"]
+__all__ = ["SKIN", "VIEWS", "Layer", "render", "save_heatmap", "save_views"]
 
 # Camera directions (from the subject towards the camera) for a Z-up body
 # facing -Y, with the image's "right" axis.
@@ -28,6 +28,9 @@ VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] 
     "side": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
     "back": ((0.0, 1.0, 0.0), (-1.0, 0.0, 0.0)),
 }
+
+
+SKIN = (0.87, 0.72, 0.62)  # the body's colour in renders, heat maps and the viewer
 
 
 @dataclass(frozen=True)

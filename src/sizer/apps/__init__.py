@@ -2,6 +2,7 @@
 size, and the demo that runs them all; a `Session` shares the body model,
 the networks and the skinned body between them."""
 
+from sizer.apps.fitmap import FitMap, fit_map
 from sizer.apps.parse import ParsedMesh, check_registration, parse_mesh
 from sizer.apps.recommend import FITS, Recommendation, SizeFit, recommend
 from sizer.apps.resize import ResizedMesh, check_size, resize_garment, resize_mesh
@@ -9,6 +10,7 @@ from sizer.apps.session import PosedBody, Session
 
 __all__ = [
     "FITS",
+    "FitMap",
     "ParsedMesh",
     "PosedBody",
     "Recommendation",
@@ -17,6 +19,7 @@ __all__ = [
     "SizeFit",
     "check_registration",
     "check_size",
+    "fit_map",
     "parse_mesh",
     "recommend",
     "resize_garment",

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
 from sizer import io, metrics
+from sizer.apps.fitmap import FIT_MAP_MM, save_fit_maps
 from sizer.apps.parse import ParsedMesh
 from sizer.apps.recommend import Recommendation, recommend
 from sizer.apps.resize import resize_garment, resize_mesh
@@ -30,10 +31,9 @@ from sizer.apps.session import Session
 from sizer.body import BodyModel, default_body
 from sizer.data.store import Sample
 from sizer.garments import template
-from sizer.geometry import MeshBVH
 from sizer.sizes import SIZES
 from sizer.viewer import ViewerLayer, heat_colors, write_viewer
-from sizer.viz import Layer, render, save_heatmap, save_views
+from sizer.viz import SKIN, Layer, render, save_heatmap, save_views
 
 __all__ = [
     "DEMO_OUTFIT",
@@ -50,9 +50,7 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 DEMO_OUTFIT = ("t-shirt", "pants")
-SKIN = (0.87, 0.72, 0.62)
 COLOURS = {"upper": (0.22, 0.42, 0.78), "lower": (0.32, 0.32, 0.38)}
-FIT_MAP_MM = 40.0  # the fit map's colour scale: gaps from 0 to this
 
 
 @dataclass(frozen=True)
@@ -76,10 +74,8 @@ class DemoRun:
         parsed: the parse of the size-M registration.
         resized: class -> size -> the parsed garment resized by SizerNet.
         from_truth: class -> size -> the draped M garment resized.
-        advice: class -> the size recommendation on the parsed body.
-        gaps_mm: class -> size -> (m,) each resized garment vertex's
-            signed distance to the parsed body (mm, negative inside): the
-            fit map.
+        advice: class -> the size recommendation on the parsed body for
+            the parsed garment (its fits are `resized`, with fit maps).
         seconds: stage -> seconds.
     """
 
@@ -92,7 +88,6 @@ class DemoRun:
     resized: dict[str, dict[str, NDArray[np.float64]]]
     from_truth: dict[str, dict[str, NDArray[np.float64]]]
     advice: dict[str, Recommendation]
-    gaps_mm: dict[str, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -153,16 +148,16 @@ def compute_demo(
         for name in outfit
     }
     advice = {
-        name: recommend(name, parsed.betas, parsed.pose, trans=parsed.trans, session=session)
+        name: recommend(
+            name,
+            parsed.betas,
+            parsed.pose,
+            parsed.garments[name],
+            "M",
+            trans=parsed.trans,
+            session=session,
+        )
         for name in outfit
-    }
-    under = MeshBVH(parsed.body, parsed.body_faces)
-    gaps_mm = {
-        name: {
-            size: 1000.0 * under.signed_distances(garment).astype(np.float64)
-            for size, garment in sizes.items()
-        }
-        for name, sizes in resized_mesh.garments.items()
     }
     seconds["parse, resize, recommend"] = time.perf_counter() - started
     return DemoRun(
@@ -175,7 +170,6 @@ def compute_demo(
         resized_mesh.garments,
         from_truth,
         advice,
-        gaps_mm,
         seconds,
     )
 
@@ -221,7 +215,8 @@ def _change_mm(run: DemoRun, name: str) -> NDArray[np.float64]:
 
 def write_renders(run: DemoRun, folder: Path, body: BodyModel) -> None:
     """PNGs: the input, the parse, each size and a strip of them, and per
-    class a heat map of the change across sizes and of the parsing error."""
+    class a heat map of the change across sizes, of the parsing error and
+    the fit map of every size."""
     faces = body.faces.numpy()
     parsed = run.parsed
     save_views(folder / "input.png", [Layer(run.registration, faces, (0.75, 0.75, 0.75))])
@@ -261,6 +256,7 @@ def write_renders(run: DemoRun, folder: Path, body: BodyModel) -> None:
             vmax=float(np.percentile(error, 99)),
             context=[Layer(parsed.body, faces, SKIN)],
         )
+        save_fit_maps(folder, run.advice[name], tpl, parsed.smooth_body, faces)
 
 
 def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
@@ -280,8 +276,11 @@ def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
                 f"{name} parsed", run.parsed.garments[name], tpl.faces, colour, visible=False
             )
         )
+        fit_maps = {item.size: item.fit_map for item in run.advice[name].fits}
         for size in run.sizes:
-            gap = np.clip(run.gaps_mm[name][size], 0.0, None)
+            mapped = fit_maps[size]
+            assert mapped is not None  # recommend's fits carry their maps
+            gap = np.clip(mapped.gaps_mm, 0.0, None)
             layers.append(
                 ViewerLayer(
                     name,

@@ -3,12 +3,16 @@ SizerNet and pick a size from fit measures.
 
 For each size: the mean gap between garment and body (how loose it sits),
 the share of garment vertices within `TIGHT_MM` of the skin (where it
-clings) and the share inside the body (it would not go on). A size is
-ruled out when more than `MAX_INSIDE` of it is inside or more than
-`MAX_TIGHT` clings; of the others, the one whose mean gap is nearest the
-wanted fit's is recommended. The wanted gap is the training data's typical
-mean gap of S ("slim"), M ("regular") or L ("loose") for the class, kept
-in the SizerNet weights file.
+clings) and the share inside the body (it would not go on), the ease at
+the chest, waist and hip lines (cm) and the fit map (`sizer.apps.fitmap`:
+every vertex's gap, the tight regions named). A size is ruled out when
+more than `MAX_INSIDE` of it is inside or more than `MAX_TIGHT` clings; of
+the others, the one whose mean gap is nearest the wanted fit's is
+recommended. The wanted gap is the training data's typical mean gap of S
+("slim"), M ("regular") or L ("loose") for the class, kept in the SizerNet
+weights file. Beside it stands the size the class's size chart gives the
+body's measurements (`sizer.patterns.sizes.chart_size`), and whether the
+fit agrees.
 
 On the synthetic data every size is graded on the wearer's own body (M
 has the class's ease on everyone), so "regular" mostly gives M there;
@@ -18,7 +22,7 @@ different sizes for different bodies.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,16 +30,27 @@ import torch
 from numpy.typing import NDArray
 
 from sizer import _arrays
+from sizer.apps.fitmap import TIGHT_MM, FitMap, fit_map, garment_regions, torso_faces
 from sizer.apps.resize import check_betas, check_pose, check_size, resize_on, sizer_net_for
 from sizer.apps.session import Session
 from sizer.body import BodyModel
+from sizer.body.measurements import BodyMeasurements
+from sizer.fit import torso_ease
 from sizer.garments import template
 from sizer.models import SizerNet
+from sizer.patterns.sizes import SIZE_TABLES, chart_size
 from sizer.sizes import SIZES
 
-__all__ = ["FITS", "Recommendation", "SizeFit", "choose_size", "recommend"]
+__all__ = [
+    "FITS",
+    "MAX_INSIDE",
+    "MAX_TIGHT",
+    "Recommendation",
+    "SizeFit",
+    "choose_size",
+    "recommend",
+]
 
-TIGHT_MM = 2.0
 MAX_TIGHT = 0.3
 MAX_INSIDE = 0.02
 FITS = {"slim": "S", "regular": "M", "loose": "L"}
@@ -43,24 +58,36 @@ FITS = {"slim": "S", "regular": "M", "loose": "L"}
 
 @dataclass(frozen=True)
 class SizeFit:
-    """The predicted garment (m, 3) in one size and its fit measures."""
+    """The predicted garment (m, 3) in one size and its fit measures: mean
+    gap (mm), shares clinging and inside, ease by line (cm; the lines the
+    garment crosses) and its fit map."""
 
     size: str
     garment: NDArray[np.float64]
     mean_gap_mm: float
     tight_share: float
     inside_share: float
+    ease_cm: dict[str, float] = field(default_factory=dict)
+    fit_map: FitMap | None = None
 
 
 @dataclass(frozen=True)
 class Recommendation:
     """Attributes: the recommended size, every size's fit, the wanted mean
-    gap (mm) and one line of reasons per size."""
+    gap (mm), one line of reasons per size (and one for the size chart);
+    the size the class's size chart gives the body (None without one) and
+    the body's measurements."""
 
     size: str
     fits: list[SizeFit]
     target_gap_mm: float
     reasons: list[str]
+    chart_size: str | None = None
+    measurements: BodyMeasurements | None = None
+
+    @property
+    def agrees_with_chart(self) -> bool:
+        return self.chart_size is None or self.chart_size == self.size
 
 
 def _typical(net: SizerNet, key: str) -> torch.Tensor:
@@ -112,36 +139,53 @@ def recommend(
             f"got {vertices_in.shape}"
         )
     predicted = resize_on(posed, network, vertices_in, index_in, range(len(SIZES)))
+    measurements = posed.measurements
+    regions = garment_regions(tpl, model, measurements, posed.vertices)
+    torso = torso_faces(tpl, model)
     fits = []
     for size, vertices in zip(SIZES, predicted, strict=True):
         # Signed distance to the closed, outward body: the mean gap is
         # `metrics.mean_gap`'s measure, from the same distances.
-        distances = np.asarray(posed.bvh.signed_distances(vertices), dtype=np.float64)
+        mapped = fit_map(vertices, regions, posed.bvh)
         fits.append(
             SizeFit(
                 size=size,
                 garment=vertices,
-                mean_gap_mm=1000.0 * float(distances.mean()),
-                tight_share=float(np.mean(distances < TIGHT_MM / 1000.0)),
-                inside_share=float(np.mean(distances < 0)),
+                mean_gap_mm=float(mapped.gaps_mm.mean()),
+                tight_share=float(np.mean(mapped.gaps_mm < TIGHT_MM)),
+                inside_share=float(np.mean(mapped.gaps_mm < 0)),
+                ease_cm=torso_ease(vertices, tpl.faces, measurements, torso),
+                fit_map=mapped,
             )
         )
     target = float(_typical(network, "mean_gap_mm")[SIZES.index(FITS[fit])])
-    return choose_size(fits, target, fit)
+    chart = chart_size(garment_class, measurements) if garment_class in SIZE_TABLES else None
+    return choose_size(fits, target, fit, chart, measurements)
 
 
-def choose_size(fits: list[SizeFit], target_gap_mm: float, fit: str = "regular") -> Recommendation:
+def choose_size(
+    fits: list[SizeFit],
+    target_gap_mm: float,
+    fit: str = "regular",
+    chart: str | None = None,
+    measurements: BodyMeasurements | None = None,
+) -> Recommendation:
     """The rule of the module docstring over measured `fits` (in size
-    order), with the wanted mean gap `target_gap_mm`."""
+    order), with the wanted mean gap `target_gap_mm`; `chart` is the size
+    chart's size for the body (`measurements`), reported beside."""
     if not fits:
         raise ValueError("choose_size: no sizes to choose from")
     reasons = []
     candidates = []
     for item in fits:
+        ease = " / ".join(f"{name} {value:+.1f}" for name, value in item.ease_cm.items())
+        tight = item.fit_map.tight if item.fit_map is not None else ()
         facts = (
             f"{item.size}: mean gap {item.mean_gap_mm:.1f} mm ({fit} fit: {target_gap_mm:.1f} mm), "
-            f"{100 * item.tight_share:.0f} % within {TIGHT_MM:g} mm of the skin, "
-            f"{100 * item.inside_share:.1f} % inside the body"
+            + (f"ease {ease} cm, " if ease else "")
+            + f"{100 * item.tight_share:.0f} % within {TIGHT_MM:g} mm of the skin"
+            + (f" (tight at the {', '.join(tight)})" if tight else "")
+            + f", {100 * item.inside_share:.1f} % inside the body"
         )
         if item.inside_share > MAX_INSIDE:
             reasons.append(f"{facts}: too small, it would cut into the body")
@@ -155,4 +199,7 @@ def choose_size(fits: list[SizeFit], target_gap_mm: float, fit: str = "regular")
     else:
         chosen = fits[-1]
         reasons.append(f"every size is too tight; {chosen.size} is the largest")
-    return Recommendation(chosen.size, fits, target_gap_mm, reasons)
+    if chart is not None:
+        agreement = "as the fit" if chart == chosen.size else f"the fit picks {chosen.size}"
+        reasons.append(f"size chart: {chart} for this body's measurements ({agreement})")
+    return Recommendation(chosen.size, fits, target_gap_mm, reasons, chart, measurements)

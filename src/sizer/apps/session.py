@@ -23,8 +23,9 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
-from sizer.body import BodyModel, default_body
+from sizer.body import BodyModel, default_body, measure
 from sizer.body.lbs import SkinnedBody
+from sizer.body.measurements import BodyMeasurements
 from sizer.garments import GarmentFrame, GarmentTemplate, frame_of_skinned
 from sizer.geometry import MeshBVH
 from sizer.models import NeighbourhoodParser, PoseRegressor, ShapeRegressor, SizerNet
@@ -55,6 +56,18 @@ class PosedBody:
         """(V, 3) the smooth body's surface."""
         vertices: NDArray[np.float32] = self.skinned.vertices[0].detach().cpu().float().numpy()
         return vertices
+
+    @functools.cached_property
+    def measurements(self) -> BodyMeasurements:
+        """The smooth body's tape measurements (`sizer.body.measure`)."""
+        body = self.body
+        return measure(
+            self.vertices,
+            body.faces.cpu().numpy(),
+            self.skinned.joints[0].detach().cpu().double().numpy(),
+            body.joint_names,
+            body.region_labels.cpu().numpy(),
+        )
 
     @functools.cached_property
     def bvh(self) -> MeshBVH:

@@ -178,6 +178,16 @@ def _recommend(args: argparse.Namespace) -> int:
     print(f"{args.garment_class}: {result.size}")
     for reason in result.reasons:
         print(f"  {reason}")
+    if args.out is not None:
+        from sizer.apps.fitmap import save_fit_maps
+        from sizer.garments import template
+
+        posed = session.posed_body(betas, pose, trans)
+        faces = body.faces.numpy()
+        written = save_fit_maps(
+            args.out, result, template(args.garment_class, body), posed.vertices, faces
+        )
+        print(f"wrote {', '.join(path.name for path in written)} to {args.out}")
     return 0
 
 
@@ -327,7 +337,8 @@ def add_commands(commands: Any) -> None:
         description="Predict the garment in every size on the body (--betas, --params, or "
         "--mesh, parsed first) with SizerNet and recommend the size whose mean gap to the "
         "body is nearest the wanted fit's, ruling out sizes that cut into the body or "
-        "cling; print the fit measures behind it.",
+        "cling; print the fit measures behind it (ease at the chest, waist and hip, the "
+        "tight regions) and the size the class's size chart gives the body.",
     )
     advise.add_argument("--class", dest="garment_class", required=True, help="garment class")
     advise.add_argument(
@@ -343,6 +354,12 @@ def add_commands(commands: Any) -> None:
         "--fit", choices=("slim", "regular", "loose"), default="regular", help="wanted fit"
     )
     _body_options(advise)
+    advise.add_argument(
+        "-o",
+        "--out",
+        type=Path,
+        help="also write each size's fit map (fit-CLASS-SIZE.png: the gap to the body) here",
+    )
     advise.set_defaults(run=_recommend)
 
     scan_help = "a raw scan: a mesh or point cloud (.obj/.ply) in m, cm or mm, any up axis"
