@@ -326,11 +326,19 @@ def test_demo_writes_everything(weights: Path, tmp_path: Path) -> None:
         "meshes/t-shirt-L.obj",
         "meshes/pants-M-draped.obj",
         "meshes/body.obj",
+        # The fit map of every size, whichever sizes were draped.
+        *(f"fit-{name}-{size}.png" for name in ("t-shirt", "pants") for size in SIZES),
     ):
         assert (result.out / name).is_file(), name
     summary = (result.out / "summary.md").read_text()
     assert "| t-shirt | L |" in summary
     assert "**pants:" in summary
+    # The physics' own advice (over the draped sizes) stands beside SizerNet's.
+    assert summary.count("the draped garments give") == 2
     viewer = (result.out / "viewer.html").read_text()
     assert "http://" not in viewer
     assert "https://" not in viewer
+    # The size switch over both draped sizes, each with its fit map as heat.
+    assert '"size":"M"' in viewer
+    assert '"size":"L"' in viewer
+    assert '"heat":[' in viewer

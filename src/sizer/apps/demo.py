@@ -25,7 +25,14 @@ from PIL import Image, ImageDraw
 from sizer import io, metrics
 from sizer.apps.fitmap import FIT_MAP_MM, save_fit_maps
 from sizer.apps.parse import ParsedMesh
-from sizer.apps.recommend import Recommendation, recommend
+from sizer.apps.recommend import (
+    Recommendation,
+    chart_for,
+    choose_size,
+    measure_fits,
+    recommend,
+    target_gap_mm,
+)
 from sizer.apps.resize import resize_garment, resize_mesh
 from sizer.apps.session import Session
 from sizer.body import BodyModel, default_body
@@ -74,8 +81,13 @@ class DemoRun:
         parsed: the parse of the size-M registration.
         resized: class -> size -> the parsed garment resized by SizerNet.
         from_truth: class -> size -> the draped M garment resized.
-        advice: class -> the size recommendation on the parsed body for
-            the parsed garment (its fits are `resized`, with fit maps).
+        advice: class -> the size recommendation for the parsed body
+            (β̂, θ̂): the training data's typical garment of each size on
+            it, with fit maps. (Fed the parsed garment, the fits would be
+            measured against the body the parse found under the clothing,
+            which the regressors make too large under the clothing.)
+        truth_advice: class -> the same rule over the draped garments on
+            the subject's own body: the size physics recommends.
         seconds: stage -> seconds.
     """
 
@@ -88,6 +100,7 @@ class DemoRun:
     resized: dict[str, dict[str, NDArray[np.float64]]]
     from_truth: dict[str, dict[str, NDArray[np.float64]]]
     advice: dict[str, Recommendation]
+    truth_advice: dict[str, Recommendation] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -148,18 +161,20 @@ def compute_demo(
         for name in outfit
     }
     advice = {
-        name: recommend(
-            name,
-            parsed.betas,
-            parsed.pose,
-            parsed.garments[name],
-            "M",
-            trans=parsed.trans,
-            session=session,
-        )
+        name: recommend(name, parsed.betas, parsed.pose, trans=parsed.trans, session=session)
         for name in outfit
     }
     seconds["parse, resize, recommend"] = time.perf_counter() - started
+    truth = draped["M"]
+    # The draped garments against the body they were draped on.
+    subject = session.posed_body(truth.betas, truth.pose, truth.trans).under(truth.body)
+    truth_advice = {}
+    for name in outfit:
+        fits = measure_fits(
+            template(name, body), subject, {size: draped[size].garments[name] for size in chosen}
+        )
+        target = target_gap_mm(session.sizer_net(name))
+        truth_advice[name] = choose_size(fits, target, "regular", *chart_for(name, subject))
     return DemoRun(
         seed,
         list(outfit),
@@ -170,6 +185,7 @@ def compute_demo(
         resized_mesh.garments,
         from_truth,
         advice,
+        truth_advice,
         seconds,
     )
 
@@ -261,8 +277,9 @@ def write_renders(run: DemoRun, folder: Path, body: BodyModel) -> None:
 
 def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
     """`viewer.html`: every mesh, interactive, self-contained; the size
-    switch shows the garments resized to each size, the heat-map toggle
-    their gap to the parsed body (the fit map)."""
+    switch shows each garment in that size on the parsed body as the size
+    advice measured it (its fit map under the heat-map toggle) and,
+    ticked, the parsed garment resized to it."""
     faces = body.faces.numpy()
     layers = [
         ViewerLayer("input (size M)", run.registration, faces, (0.75, 0.75, 0.75), visible=False),
@@ -276,20 +293,29 @@ def write_viewer_page(run: DemoRun, folder: Path, body: BodyModel) -> None:
                 f"{name} parsed", run.parsed.garments[name], tpl.faces, colour, visible=False
             )
         )
-        fit_maps = {item.size: item.fit_map for item in run.advice[name].fits}
+        fits = {item.size: item for item in run.advice[name].fits}
         for size in run.sizes:
-            mapped = fit_maps[size]
+            mapped = fits[size].fit_map
             assert mapped is not None  # recommend's fits carry their maps
-            gap = np.clip(mapped.gaps_mm, 0.0, None)
             layers.append(
                 ViewerLayer(
                     name,
-                    run.resized[name][size],
+                    fits[size].garment,
                     tpl.faces,
                     colour,
                     legend=f"gap to the body, 0 to {FIT_MAP_MM:.0f} mm",
                     size=size,
-                    heat=heat_colors(gap, FIT_MAP_MM),
+                    heat=heat_colors(np.clip(mapped.gaps_mm, 0.0, None), FIT_MAP_MM),
+                )
+            )
+            layers.append(
+                ViewerLayer(
+                    f"{name} resized from the parse",
+                    run.resized[name][size],
+                    tpl.faces,
+                    colour,
+                    size=size,
+                    visible=False,
                 )
             )
         change = _change_mm(run, name)
@@ -348,14 +374,25 @@ def demo_summary(run: DemoRun, body: BodyModel) -> str:
             )
     lines += ["", "## Size recommendation (regular fit, on the parsed body)", ""]
     for name, result in run.advice.items():
-        lines.append(f"- **{name}: {result.size}**")
+        physics = run.truth_advice.get(name)
+        verdict = ""
+        if physics is not None:
+            agree = "agrees" if physics.size == result.size else "disagrees"
+            verdict = (
+                f" (the draped garments give {physics.size}: SizerNet {agree} with the physics)"
+            )
+        lines.append(f"- **{name}: {result.size}**{verdict}")
         lines += [f"  - {reason}" for reason in result.reasons]
+        if physics is not None:
+            lines.append("  - from the draped garments on the subject's own body:")
+            lines += [f"    - {reason}" for reason in physics.reasons]
     lines += ["", "## Files", ""]
     lines += [
         "- `viewer.html`: every mesh, interactive, no network needed",
         "- `input.png`, `parsed.png`, `resized-<size>.png`, `sizes.png`: renders",
         f"- `heatmap-<class>.png`: per-vertex change from {sizes[0]} to {sizes[-1]}",
         "- `parse-error-<class>.png`: per-vertex parsing error",
+        "- `fit-<class>-<size>.png`: the fit map of each size (gap to the body, tight regions)",
         "- `meshes/`: the input, the parsed body and garments, every resized and draped size",
         "",
         "## Time (seconds)",

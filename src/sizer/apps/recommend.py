@@ -32,11 +32,11 @@ from numpy.typing import NDArray
 from sizer import _arrays
 from sizer.apps.fitmap import TIGHT_MM, FitMap, fit_map, garment_regions, torso_faces
 from sizer.apps.resize import check_betas, check_pose, check_size, resize_on, sizer_net_for
-from sizer.apps.session import Session
+from sizer.apps.session import BodySurface, Session
 from sizer.body import BodyModel
 from sizer.body.measurements import BodyMeasurements
 from sizer.fit import torso_ease
-from sizer.garments import template
+from sizer.garments import GarmentTemplate, template
 from sizer.models import SizerNet
 from sizer.patterns.sizes import SIZE_TABLES, chart_size
 from sizer.sizes import SIZES
@@ -47,8 +47,11 @@ __all__ = [
     "MAX_TIGHT",
     "Recommendation",
     "SizeFit",
+    "chart_for",
     "choose_size",
+    "measure_fits",
     "recommend",
+    "target_gap_mm",
 ]
 
 MAX_TIGHT = 0.3
@@ -110,12 +113,17 @@ def recommend(
     net: SizerNet | None = None,
     trans: Any | None = None,
     session: Session | None = None,
+    under: Any | None = None,
 ) -> Recommendation:
     """Recommend a size of `garment_class` for the body `betas` (S,) in
     `pose` (J, 3; default A-pose) at `trans` (3,; default 0). `garment`
     (m, 3) (or a mesh object in its template's order) is the person's own
     garment in `size_in` (e.g. parsed from a scan); without one, the
     training data's mean garment of `size_in` on this body stands in.
+    `under` (V, 3) is the body the fits are measured against, e.g. the
+    body under the clothing that parsed `garment` (`ParsedMesh.body`);
+    default: the smooth body `M(β, θ)`. A parsed garment follows the body
+    under it, not the regressors' smooth body, so measure it against that.
 
     The body is skinned once and its BVH built once, whatever the number of
     sizes: every size is predicted in one batch on that skinning and
@@ -139,14 +147,40 @@ def recommend(
             f"got {vertices_in.shape}"
         )
     predicted = resize_on(posed, network, vertices_in, index_in, range(len(SIZES)))
-    measurements = posed.measurements
-    regions = garment_regions(tpl, model, measurements, posed.vertices)
+    surface = posed.surface if under is None else posed.under(under)
+    fits = measure_fits(tpl, surface, dict(zip(SIZES, predicted, strict=True)))
+    return choose_size(fits, target_gap_mm(network, fit), fit, *chart_for(garment_class, surface))
+
+
+def target_gap_mm(network: SizerNet, fit: str = "regular") -> float:
+    """The wanted mean gap (mm) of `fit`: the training data's typical mean
+    gap of its size for the network's class."""
+    return float(_typical(network, "mean_gap_mm")[SIZES.index(FITS[fit])])
+
+
+def chart_for(garment_class: str, surface: BodySurface) -> tuple[str | None, BodyMeasurements]:
+    """The size chart's size for the body (None for a class without a
+    size table) and the body's measurements."""
+    measurements = surface.measurements
+    has_table = garment_class in SIZE_TABLES
+    return (chart_size(garment_class, measurements) if has_table else None), measurements
+
+
+def measure_fits(
+    tpl: GarmentTemplate, surface: BodySurface, garments: dict[str, Any]
+) -> list[SizeFit]:
+    """The fit of each garment {size: (m, 3)} of class `tpl` on the body
+    `surface` (its one BVH and measurements), in size order."""
+    model = surface.body
+    measurements = surface.measurements
+    regions = garment_regions(tpl, model, measurements, surface.vertices)
     torso = torso_faces(tpl, model)
     fits = []
-    for size, vertices in zip(SIZES, predicted, strict=True):
+    for size in sorted(garments, key=SIZES.index):
+        vertices = np.asarray(_arrays.vertices_of(garments[size]), dtype=np.float64)
         # Signed distance to the closed, outward body: the mean gap is
         # `metrics.mean_gap`'s measure, from the same distances.
-        mapped = fit_map(vertices, regions, posed.bvh)
+        mapped = fit_map(vertices, regions, surface.bvh)
         fits.append(
             SizeFit(
                 size=size,
@@ -158,9 +192,7 @@ def recommend(
                 fit_map=mapped,
             )
         )
-    target = float(_typical(network, "mean_gap_mm")[SIZES.index(FITS[fit])])
-    chart = chart_size(garment_class, measurements) if garment_class in SIZE_TABLES else None
-    return choose_size(fits, target, fit, chart, measurements)
+    return fits
 
 
 def choose_size(

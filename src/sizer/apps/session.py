@@ -7,6 +7,7 @@ garment frames and the BVH of its smooth surface built on first use.
     fitted = session.posed_body(betas)           # skinned once
     fitted.frame(template("t-shirt", body))      # from that skinning
     fitted.bvh.signed_distances(garment)         # BVH built once
+    fitted.under(parsed.body).bvh                # another surface on that skeleton
 
 `parse_mesh`, `resize_garment`, `resize_mesh`, `recommend` and the demo
 take a `session`; without one they make their own for the call.
@@ -23,6 +24,7 @@ import torch
 from numpy.typing import NDArray
 from torch import nn
 
+from sizer import _arrays
 from sizer.body import BodyModel, default_body, measure
 from sizer.body.lbs import SkinnedBody
 from sizer.body.measurements import BodyMeasurements
@@ -31,7 +33,39 @@ from sizer.geometry import MeshBVH
 from sizer.models import NeighbourhoodParser, PoseRegressor, ShapeRegressor, SizerNet
 from sizer.models.pretrained import load_pretrained
 
-__all__ = ["PosedBody", "Session"]
+__all__ = ["BodySurface", "PosedBody", "Session"]
+
+
+@dataclass(eq=False)
+class BodySurface:
+    """A body surface in the body model's topology that garments are
+    measured against, with its BVH and tape measurements built on first use.
+
+    Attributes:
+        body: the body model; vertices: (V, 3) the surface; joints: (J, 3)
+            the skeleton it stands on (for the measurements' landmarks).
+    """
+
+    body: BodyModel
+    vertices: NDArray[np.float32]
+    joints: NDArray[np.float64]
+
+    @functools.cached_property
+    def bvh(self) -> MeshBVH:
+        """The BVH of the surface, built on first use."""
+        return MeshBVH(self.vertices, self.body.faces.cpu().numpy())
+
+    @functools.cached_property
+    def measurements(self) -> BodyMeasurements:
+        """The surface's tape measurements (`sizer.body.measure`)."""
+        body = self.body
+        return measure(
+            self.vertices,
+            body.faces.cpu().numpy(),
+            self.joints,
+            body.joint_names,
+            body.region_labels.cpu().numpy(),
+        )
 
 
 @dataclass(eq=False)
@@ -58,21 +92,26 @@ class PosedBody:
         return vertices
 
     @functools.cached_property
-    def measurements(self) -> BodyMeasurements:
-        """The smooth body's tape measurements (`sizer.body.measure`)."""
-        body = self.body
-        return measure(
-            self.vertices,
-            body.faces.cpu().numpy(),
-            self.skinned.joints[0].detach().cpu().double().numpy(),
-            body.joint_names,
-            body.region_labels.cpu().numpy(),
-        )
+    def surface(self) -> BodySurface:
+        """The smooth body's surface, to measure garments against."""
+        return self.under(self.vertices)
 
-    @functools.cached_property
+    @property
     def bvh(self) -> MeshBVH:
         """The BVH of the smooth body's surface, built on first use."""
-        return MeshBVH(self.vertices, self.body.faces.cpu().numpy())
+        return self.surface.bvh
+
+    def under(self, vertices: Any) -> BodySurface:
+        """Another surface (V, 3) on this body's skeleton: e.g. the body
+        under the clothing that a parse found (`ParsedMesh.body`)."""
+        surface = np.asarray(_arrays.vertices_of(vertices), dtype=np.float32)
+        if surface.shape != (self.body.num_vertices, 3):
+            raise ValueError(
+                f"under: expected ({self.body.num_vertices}, 3) vertices of the body model, "
+                f"got {surface.shape}"
+            )
+        joints = self.skinned.joints[0].detach().cpu().double().numpy()
+        return BodySurface(self.body, surface, joints)
 
     def frame(self, template: GarmentTemplate) -> GarmentFrame:
         """`template`'s frame on this body (batch 1), from its skinning."""

@@ -157,12 +157,12 @@ def _recommend(args: argparse.Namespace) -> int:
 
     body = default_body()
     session = Session(body)
-    garment = None
+    garment = under = None
     if args.mesh is not None:
         classes = [args.garment_class, *(args.also or [])]
         parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, session=session)
         betas, pose, trans = parsed.betas, parsed.pose, parsed.trans
-        garment = parsed.garments[args.garment_class]
+        garment, under = parsed.garments[args.garment_class], parsed.body
     else:
         betas, pose, trans = _body_parameters(args, body)
     result = recommend(
@@ -174,6 +174,7 @@ def _recommend(args: argparse.Namespace) -> int:
         args.fit,
         trans=trans,
         session=session,
+        under=under,
     )
     print(f"{args.garment_class}: {result.size}")
     for reason in result.reasons:
@@ -183,9 +184,10 @@ def _recommend(args: argparse.Namespace) -> int:
         from sizer.garments import template
 
         posed = session.posed_body(betas, pose, trans)
+        surface = posed.vertices if under is None else under
         faces = body.faces.numpy()
         written = save_fit_maps(
-            args.out, result, template(args.garment_class, body), posed.vertices, faces
+            args.out, result, template(args.garment_class, body), surface, faces
         )
         print(f"wrote {', '.join(path.name for path in written)} to {args.out}")
     return 0
