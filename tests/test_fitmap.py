@@ -111,3 +111,21 @@ def test_recommend_reports_ease_chart_and_fit_maps(model: BodyModel, tmp_path: P
     written = save_fit_maps(tmp_path, advice, shirt, body.numpy(), model.faces.numpy())
     assert [path.name for path in written] == [f"fit-t-shirt-{size}.png" for size in SIZES]
     assert all(path.stat().st_size > 10_000 for path in written)
+
+
+def test_advice_can_be_measured_against_another_surface(model: BodyModel) -> None:
+    from sizer.apps import Session
+
+    session = Session(model)
+    betas = np.zeros(model.num_betas)
+    posed = session.posed_body(betas)
+    default = recommend("pants", betas, session=session)
+    same = recommend("pants", betas, session=session, under=posed.vertices)
+    assert [f.mean_gap_mm for f in same.fits] == [f.mean_gap_mm for f in default.fits]
+    # The same body 5 mm fuller: every gap 5 mm smaller (about; not at sharp folds).
+    normals = vertex_normals(posed.vertices, model.faces.numpy())
+    fuller = recommend("pants", betas, session=session, under=posed.vertices + 0.005 * normals)
+    for wider, base in zip(fuller.fits, default.fits, strict=True):
+        assert wider.mean_gap_mm == pytest.approx(base.mean_gap_mm - 5.0, abs=0.5)
+    with pytest.raises(ValueError, match="under"):
+        posed.under(posed.vertices[:-1])
