@@ -22,7 +22,7 @@ from sizer.models import BodyParserNet, SizerNet, pretrained
 from sizer.models.pretrained import load_pretrained, pretrained_classes, read_pretrained
 from sizer.sizes import SIZES
 from sizer.training import load_model
-from sizer.training.export import export_weights, typical_fits
+from sizer.training.export import export_weights, size_means, typical_fits
 
 
 @pytest.fixture
@@ -109,6 +109,13 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
             fits["mean_offsets"][SIZES.index(size)], expected.float(), atol=1e-5, rtol=0
         )
         assert np.isfinite(float(fits["mean_gap_mm"][SIZES.index(size)]))
+    # SizerNet's size prior: each size's mean, a size without samples the
+    # nearest size's (the smaller on a tie).
+    means = size_means(tiny_dataset, "t-shirt", model)
+    held = [SIZES.index(size) for size in by_size]
+    for index in range(len(SIZES)):
+        nearest = min(held, key=lambda other: (abs(other - index), other))
+        torch.testing.assert_close(means[index], fits["mean_offsets"][nearest], atol=0, rtol=0)
 
 
 def test_load_pretrained_finds_and_checks(
@@ -122,6 +129,13 @@ def test_load_pretrained_finds_and_checks(
     assert isinstance(net, SizerNet)
     assert not net.training
     assert set(net.typical) == {"mean_offsets", "mean_gap_mm"}
+    # The smoke preset's size prior travels with the weights.
+    assert net.size_prior
+    present = torch.isfinite(net.typical["mean_gap_mm"])
+    assert present.any()
+    torch.testing.assert_close(
+        net.size_means[present], net.typical["mean_offsets"][present], atol=1e-6, rtol=0
+    )
     assert isinstance(load_pretrained("parser", "body"), BodyParserNet)
     assert load_pretrained("pose")(torch.zeros(1, model.num_vertices, 3)).shape == (
         1,

@@ -214,6 +214,44 @@ def test_sizer_net_starts_at_identity_and_learns(
         net(garment, betas, torch.tensor([0, 4]), sizes_out)
 
 
+def test_sizer_net_size_prior_starts_at_the_mean_change(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    betas, pose, _ = posed
+    template = garments.template("t-shirt", model)
+    torch.manual_seed(0)
+    net = SizerNet(model, template, hidden=32, size_prior=True)
+    generator = torch.Generator().manual_seed(1)
+    means = 0.01 * torch.randn(4, template.num_vertices, 3, generator=generator)
+    net.set_size_means(means)
+    offsets = 0.02 * torch.randn(2, template.num_vertices, 3, generator=generator)
+    garment = garments.garment_vertices(model, template, betas, pose, garment_offsets=offsets)
+    sizes_in, sizes_out = torch.tensor([0, 3]), torch.tensor([2, 1])
+    # Untrained: the input's offsets plus the mean change from its size to the other.
+    expected = garments.garment_vertices(
+        model, template, betas, pose, garment_offsets=offsets + means[sizes_out] - means[sizes_in]
+    )
+    resized = net(garment, betas, sizes_in, sizes_out, pose=pose)
+    torch.testing.assert_close(resized, expected, atol=2e-6, rtol=0)
+    # Keeping none of the input's deviation gives the other size's mean.
+    with torch.no_grad():
+        net.kept_deviation.zero_()
+    resized = net(garment, betas, sizes_in, sizes_out, pose=pose)
+    mean_garment = garments.garment_vertices(
+        model, template, betas, pose, garment_offsets=means[sizes_out]
+    )
+    torch.testing.assert_close(resized, mean_garment, atol=2e-6, rtol=0)
+    # Set by training, so shipped: the registry's learned state holds them.
+    from sizer.models.registry import learned_names
+
+    assert {"size_means", "kept_deviation"} <= learned_names(net)
+    assert "size_means" not in learned_names(SizerNet(model, template, hidden=32))
+    with pytest.raises(ValueError, match=r"size means: expected \(4, "):
+        net.set_size_means(means[:3])
+    with pytest.raises(ValueError, match="without size_prior"):
+        SizerNet(model, template, hidden=32).set_size_means(means)
+
+
 def test_garment_offsets_invert_garment_vertices(
     model: body.BodyModel, posed: tuple[torch.Tensor, ...]
 ) -> None:

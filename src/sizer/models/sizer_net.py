@@ -9,7 +9,18 @@ the vertices: from `(β, x_gar, δ_in, δ_out)` and the vertex's template
 position and normal it predicts the change of offsets, with a skip connection from the
 encoder's per-vertex features (so the input's wrinkles need not pass
 through 30 numbers). Output: `G(β, θ, D_in + ΔD)` (eq. 3). The last layer
-starts at zero, so an untrained SizerNet returns its input garment.
+starts at zero, so an untrained SizerNet returns its input garment (with
+`size_prior`: the input plus the mean change between the sizes).
+
+With `size_prior`, the network also holds the training data's mean offsets
+of each size (`size_means` (4, m, 3), set by training) and starts from the
+other size's mean plus a learned share (`kept_deviation`, 1 at the start)
+of the input's deviation from its own size's mean; the decoder reads both
+sizes' means and that deviation. On sewn
+garments the folds of two sizes differ at random (the same cloth falls
+another way), so the best resizing keeps only part of the input's
+deviation from the typical garment: per-vertex inputs cannot tell a fold
+from the wearer's shape, the deviation from the mean can.
 
 Sharing the networks across vertices keeps SizerNet small (tens of
 thousands of parameters) and independent of the template's resolution; a
@@ -26,6 +37,7 @@ from sizer.body import BodyModel
 from sizer.garments import GarmentFrame, GarmentTemplate, garment_frame, garment_vertices
 from sizer.geometry.differentiable import torch_vertex_normals
 from sizer.models.features import size_one_hot, zero_linear
+from sizer.sizes import SIZES
 
 __all__ = ["SizerNet"]
 
@@ -36,10 +48,18 @@ class SizerNet(nn.Module):
     template: the garment class's template on `body`.
     latent_dim: d, the size of `x_gar` (paper: 30).
     hidden: width of the per-vertex layers.
+    size_prior: start from the training data's mean change between the
+        sizes and read each size's mean garment (`size_means`, set by
+        training with `set_size_means`).
     """
 
     def __init__(
-        self, body: BodyModel, template: GarmentTemplate, latent_dim: int = 30, hidden: int = 128
+        self,
+        body: BodyModel,
+        template: GarmentTemplate,
+        latent_dim: int = 30,
+        hidden: int = 128,
+        size_prior: bool = False,
     ) -> None:
         super().__init__()
         template.check_body(body)
@@ -60,12 +80,21 @@ class SizerNet(nn.Module):
             # growing a size is mostly a move along the normals.
             frame = torch.cat([rest, torch_vertex_normals(rest, faces)], dim=-1)[0]  # (m, 6)
         self.register_buffer("rest_frame", frame)
+        self.size_prior = size_prior
+        # Per-vertex inputs the prior adds: both sizes' means and the
+        # input's deviation from its size's mean.
+        prior_inputs = 9 if size_prior else 0
+        if size_prior:
+            self.register_buffer("size_means", torch.zeros(len(SIZES), self.num_vertices, 3))
+            # How much of the input's deviation from its size's mean carries
+            # over to the other size (1 at the start: all of it).
+            self.kept_deviation = nn.Parameter(torch.ones(()))
         self.encoder_points = nn.Sequential(
             nn.Linear(9, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU()
         )
         self.encoder_code = nn.Linear(hidden, latent_dim)
         self.decoder = nn.Sequential(
-            nn.Linear(6 + latent_dim + body.num_betas + 8 + hidden, hidden),
+            nn.Linear(6 + prior_inputs + latent_dim + body.num_betas + 8 + hidden, hidden),
             nn.ReLU(),
             nn.Linear(hidden, hidden),
             nn.ReLU(),
@@ -73,6 +102,23 @@ class SizerNet(nn.Module):
         )
 
     rest_frame: torch.Tensor
+    size_means: torch.Tensor
+
+    @property
+    def learned_buffers(self) -> tuple[str, ...]:
+        """Set by training, so shipped with the weights (`sizer.models.pretrained`)."""
+        return ("size_means",) if self.size_prior else ()
+
+    def set_size_means(self, means: torch.Tensor) -> None:
+        """Set `size_means` (4, m, 3): the mean rest-frame offsets `D` of
+        each size in the training data (`sizer.training.typical_fits`)."""
+        if not self.size_prior:
+            raise ValueError("set_size_means: this SizerNet was built without size_prior")
+        if tuple(means.shape) != tuple(self.size_means.shape):
+            raise ValueError(
+                f"size means: expected {tuple(self.size_means.shape)}, got {tuple(means.shape)}"
+            )
+        self.size_means.copy_(means)
 
     def forward(
         self,
@@ -109,12 +155,18 @@ class SizerNet(nn.Module):
         offsets_in = frame.unpose(garment).to(garment.dtype)  # (B, m, 3)
         positions = self.rest_frame.to(garment).expand(batch, -1, -1)  # (B, m, 6)
         local = self.encoder_points(torch.cat([offsets_in, positions], dim=-1))  # (B, m, H)
+        start, per_vertex = offsets_in, positions
+        if self.size_prior:
+            means = self.size_means.to(garment)
+            mean_in, mean_out = means[size_in], means[size_out]  # (B, m, 3) each
+            start = mean_out + self.kept_deviation * (offsets_in - mean_in)
+            per_vertex = torch.cat([positions, mean_in, mean_out, offsets_in - mean_in], dim=-1)
         code = self.encoder_code(local.amax(dim=1))  # (B, d)
         sizes = torch.cat([size_one_hot(size_in), size_one_hot(size_out)], dim=-1).to(garment)
         conditions = torch.cat([code, betas.to(garment), sizes], dim=-1)  # (B, d + S + 8)
         decoded = self.decoder(
             torch.cat(
-                [positions, conditions[:, None].expand(-1, self.num_vertices, -1), local], dim=-1
+                [per_vertex, conditions[:, None].expand(-1, self.num_vertices, -1), local], dim=-1
             )
         )  # (B, m, 3)
-        return frame.pose(offsets_in + decoded).to(garment.dtype)
+        return frame.pose(start + decoded).to(garment.dtype)

@@ -18,7 +18,7 @@ from sizer.models.registry import build_network, learned_names
 from sizer.sizes import SIZES
 from sizer.training.checkpoint import load_checkpoint
 
-__all__ = ["export_weights", "typical_fits"]
+__all__ = ["export_weights", "size_means", "typical_fits"]
 
 
 def export_weights(
@@ -93,3 +93,17 @@ def typical_fits(
             [sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32
         ),
     }
+
+
+def size_means(data: str | os.PathLike[str], garment_class: str, body: BodyModel) -> torch.Tensor:
+    """(4, m, 3) the training split's mean offsets of each size
+    (`typical_fits`), a size without samples taking the nearest size's (the
+    smaller one on a tie): SizerNet's `size_means`."""
+    typical = typical_fits(data, garment_class, body)
+    means, present = typical["mean_offsets"], ~torch.isnan(typical["mean_gap_mm"])
+    held = [index for index in range(len(SIZES)) if present[index]]
+
+    def nearest(index: int) -> int:
+        return min(held, key=lambda other: (abs(other - index), other))
+
+    return means[[nearest(index) for index in range(len(SIZES))]].clone()

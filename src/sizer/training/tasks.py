@@ -20,11 +20,13 @@ from sizer.models import (
     PoseRegressor,
     PoseShapeNet,
     ShapeRegressor,
+    SizerNet,
     regressed_smooth_body,
 )
 from sizer.models.body_parser import BODY
 from sizer.models.registry import build_network
 from sizer.training.config import TrainConfig
+from sizer.training.export import size_means
 
 __all__ = [
     "PARSER_WEIGHTS",
@@ -376,6 +378,15 @@ class SizerTask(Task):
     def __init__(self, config: TrainConfig, body: BodyModel) -> None:
         super().__init__(config, body)
         self.template = template(config.garment_class, body)
+
+    def build_model(self) -> nn.Module:
+        """A fresh SizerNet; with `size_prior`, its size means are the
+        training split's (a size without samples takes the nearest size's)."""
+        network = super().build_model()
+        assert isinstance(network, SizerNet)
+        if network.size_prior:
+            network.set_size_means(size_means(self.config.data, self.template.name, self.body))
+        return network
 
     def dataset(self, split: str) -> TaskItems:
         source = SizePairs(self.config.data, self.config.garment_class, split=split)
