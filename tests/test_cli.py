@@ -77,6 +77,13 @@ def test_bad_numbers_are_usage_errors(tmp_path: Path) -> None:
         assert "Traceback" not in result.stderr
 
 
+def test_register_outside_a_dataset_is_one_line(tmp_path: Path) -> None:
+    result = run("data", "register", str(tmp_path))
+    assert result.returncode == 2, result.stderr
+    assert "no manifest" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
 def test_help_lists_the_commands() -> None:
     result = run("--help")
     assert result.returncode == 0

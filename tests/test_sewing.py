@@ -53,6 +53,49 @@ def test_register_to_template_lands_on_the_drape() -> None:
     assert ratio.max() / np.median(ratio) < 2.0  # no edge torn long
 
 
+def tube(radius: float, height: float, rings: int, segments: int) -> tuple[np.ndarray, np.ndarray]:
+    """An open cylinder round the z axis from z = 0 to `height`."""
+    angle = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    z = np.linspace(0.0, height, rings)
+    vertices = np.array(
+        [[radius * np.cos(a), radius * np.sin(a), level] for level in z for a in angle]
+    )
+    faces = []
+    for ring in range(rings - 1):
+        for k in range(segments):
+            a, b = ring * segments + k, ring * segments + (k + 1) % segments
+            faces += [[a, b, b + segments], [a, b + segments, a + segments]]
+    return vertices, np.array(faces, dtype=np.int64)
+
+
+def test_register_to_template_reaches_a_longer_drape() -> None:
+    # A sleeve 15 cm longer than its template: the template's cuff must
+    # travel to the drape's, which closest points from the template alone
+    # never ask for (each template vertex already lies over cloth). Each
+    # fit moves the cuff part of the way, so a little stays uncovered.
+    template_vertices, faces = tube(0.10, 0.30, 16, 32)
+    drape_vertices, drape_faces = tube(0.12, 0.45, 40, 48)
+    registered, _, from_drape = register_to_template(
+        template_vertices, faces, drape_vertices, drape_faces
+    )
+    radius = np.hypot(registered[:, 0], registered[:, 1])
+    np.testing.assert_allclose(radius, 0.12, atol=2e-3)
+    cuff = np.arange(15 * 32, 16 * 32)  # the template's top ring
+    assert registered[cuff, 2].min() > 0.43  # of 0.45; it had been at 0.30
+    assert from_drape < 0.002
+    # Every drape vertex has registered template near it (the short
+    # template, as it was, leaves the top 15 cm uncovered).
+    from sizer.geometry import closest_points
+
+    reached = closest_points(registered, faces, drape_vertices).distances
+    assert reached.max() < 0.02
+    unmoved = closest_points(template_vertices, faces, drape_vertices).distances
+    assert unmoved.max() > 0.14
+    # The stretch spreads along the tube: no ring of edges takes it alone.
+    rise = np.diff(registered[:, 2].reshape(16, 32).mean(axis=1))
+    assert rise.max() < 2.5 * rise.mean()
+
+
 def test_covered_by_takes_what_lies_under_the_cloth() -> None:
     body_vertices, body_faces = uv_sphere(24, 32, 0.1)
     shell_vertices, shell_faces = uv_sphere(24, 32, 0.13)

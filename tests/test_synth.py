@@ -482,3 +482,55 @@ def test_full_plan_draws_one_design_per_outfit() -> None:
     assert all(len(seeds) == 1 and None not in seeds for seeds in by_outfit.values())
     assert len({next(iter(seeds)) for seeds in by_outfit.values()}) == len(by_outfit)
     assert all(outfit.variation_seed is None for _, outfit in plan("tiny", 0, model))
+
+
+def test_register_dataset_redoes_only_stale_garments(tiny: Path, tmp_path: Path) -> None:
+    from sizer.data import register_dataset, write_manifest, write_sample
+
+    root = tmp_path / "copy"
+    shutil.copytree(tiny, root)
+    manifest = read_manifest(root)
+    # The generator stamps every garment: nothing to do.
+    assert register_dataset(root)[1] == 0
+    assert (root / "manifest.json").read_bytes() == (tiny / "manifest.json").read_bytes()
+    # A sample registered the old way (no stamp, the garment as it was
+    # truncated: here its template fitted to the body) is done again.
+    entry = manifest.samples[0]
+    arrays = read_sample(root, entry)
+    stats = json.loads(str(arrays["stats"]))
+    name = stats[0]["garment_class"]
+    kept = arrays[f"garment/{name}"].copy()
+    model = body.default_body()
+    tpl = garments.template(name, model)
+    with torch.no_grad():
+        fitted = garments.garment_vertices(
+            model,
+            tpl,
+            torch.from_numpy(arrays["betas"])[None].float(),
+            torch.from_numpy(arrays["pose"])[None].float(),
+        )[0].numpy()
+    stats[0].pop("registered")
+    arrays["stats"] = np.array(json.dumps(stats))
+    arrays[f"garment/{name}"] = fitted
+    write_sample(root, entry, {k: v for k, v in arrays.items() if k != "meta"})
+    write_manifest(root, manifest.body_model, manifest.generator, manifest.samples)
+    new_manifest, redone = register_dataset(root, workers=1)
+    assert redone == 1
+    again = read_sample(root, new_manifest.samples[0])  # checksums match the manifest
+    # The generator registered the float64 drape, this the stored float32 one.
+    gap = np.linalg.norm(again[f"garment/{name}"] - kept, axis=1)
+    assert gap.mean() < 5e-4, gap.mean()
+    assert gap.max() < 0.01, gap.max()
+    from sizer.data.synth.sewn import registration_stamp
+
+    assert json.loads(str(again["stats"]))[0]["registered"] == registration_stamp(tpl)
+    # Every other sample is the same bytes, and a rerun has nothing to do.
+    for other in manifest.samples[1:]:
+        assert (root / other.file).read_bytes() == (tiny / other.file).read_bytes()
+    assert register_dataset(root)[1] == 0
+    # Generator v1 stores no drapes.
+    v1 = tmp_path / "v1"
+    v1.mkdir()
+    write_manifest(v1, manifest.body_model, {**manifest.generator, "version": "1"}, [])
+    with pytest.raises(ValueError, match="stores no drapes"):
+        register_dataset(v1)

@@ -45,6 +45,14 @@ def _synth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _register(args: argparse.Namespace) -> int:
+    from sizer.data import register_dataset
+
+    manifest, redone = register_dataset(args.dir, args.workers)
+    print(f"{redone} garments registered again; {len(manifest.samples)} samples in {args.dir}")
+    return 0
+
+
 def _card(args: argparse.Namespace) -> int:
     from sizer.data import data_card
 
@@ -193,6 +201,19 @@ def add_commands(commands: Any) -> None:
         help="simulation device: cpu (default) or a CUDA device (cuda, cuda:0); generator v2",
     )
     synth.set_defaults(run=_synth)
+    register = data_commands.add_parser(
+        "register",
+        help="register a v2 dataset's stored drapes into the class templates again",
+        description="Register every garment drape stored in the generator-v2 dataset in DIR "
+        "into its class template again, where the registration or the template changed "
+        "since it was made (each garment's stats record how it was registered); rewrites "
+        "those samples and the manifest. Reruns resume.",
+    )
+    register.add_argument("dir", type=Path, help="dataset directory")
+    register.add_argument(
+        "--workers", type=integer(1), default=1, help="worker processes (default 1)"
+    )
+    register.set_defaults(run=_register)
     card = data_commands.add_parser(
         "card",
         help="summarise a dataset as a Markdown data card",

@@ -22,7 +22,7 @@ from sizer.data.store import (
     write_manifest,
     write_sample,
 )
-from sizer.data.synth import synthesize
+from sizer.data.synth import register_dataset, synthesize
 
 __all__ = [
     "DataCard",
@@ -42,6 +42,7 @@ __all__ = [
     "load_size_pairs",
     "read_manifest",
     "read_sample",
+    "register_dataset",
     "synthesize",
     "write_manifest",
     "write_sample",

@@ -40,6 +40,7 @@ __all__ = [
     "build_geometry",
     "geometry_arrays",
     "template",
+    "template_fingerprint",
     "visible_skin",
 ]
 
@@ -160,6 +161,20 @@ def body_fingerprint(body: BodyModel) -> str:
     digest = hashlib.sha256()
     digest.update(np.ascontiguousarray(body.data.template, dtype=np.float32).tobytes())
     digest.update(np.ascontiguousarray(body.data.faces, dtype=np.int32).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def template_fingerprint(template: GarmentTemplate) -> str:
+    """Identifies a template's connectivity and its place on the body, so
+    data registered into it can tell when it changed."""
+    digest = hashlib.sha256(template.name.encode())
+    for array, dtype in (
+        (template.faces, np.int64),
+        (template.body_indices, np.int64),
+        (template.body_barycentric, np.float32),
+        (template.rest_offsets, np.float32),
+    ):
+        digest.update(np.ascontiguousarray(array, dtype=dtype).tobytes())
     return digest.hexdigest()[:16]
 
 

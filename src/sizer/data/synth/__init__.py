@@ -8,6 +8,7 @@ from sizer.data.synth.fabric import FABRICS, Cloth, draw_cloth, with_cloth
 from sizer.data.synth.generate import GENERATOR_VERSION, PRESETS, Preset, plan, synthesize
 from sizer.data.synth.grading import GRADING, Grade, scale_factors
 from sizer.data.synth.outfit import GarmentStats, Outfit, dress
+from sizer.data.synth.register import register_dataset
 from sizer.data.synth.scan import scan_like
 from sizer.data.synth.sewing import (
     SEWING,
@@ -43,6 +44,7 @@ __all__ = [
     "dress_sewn",
     "panel_rest",
     "plan",
+    "register_dataset",
     "scale_factors",
     "scan_like",
     "simulate_sewing",

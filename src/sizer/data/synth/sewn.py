@@ -31,19 +31,27 @@ from sizer.data.synth.scan import scan_like
 from sizer.data.synth.sewing import SEWING, Guide, SewingSettings, push_out, simulate_sewing
 from sizer.fit import garment_fit
 from sizer.garments import GARMENT_CLASSES, GarmentTemplate, garment_vertices, template
+from sizer.garments.template import template_fingerprint
 from sizer.geometry import MeshBVH, surface_area, vertex_normals
 from sizer.patterns import PatternMesh, sew
 from sizer.patterns.design import REGULAR, draw
 from sizer.patterns.placement import BodyPlacement, place
 from sizer.patterns.programs import leg_length_for, pattern
 
-__all__ = ["SewnGarmentStats", "covered_by", "dress_sewn", "register_to_template"]
+__all__ = [
+    "SewnGarmentStats",
+    "covered_by",
+    "dress_sewn",
+    "register_to_template",
+    "registration_stamp",
+]
 
 WAISTBAND = 0.04  # m: the top of a lower garment is a waistband this deep
 WAISTBAND_STIFFNESS = 5.0
 LAYER_CLEARANCE = 0.006  # m: an upper garment starts this far outside the lower one
 LAYER_REACH = 0.03  # m: ... where it starts within this of the lower one
-REGISTRATION_ROUNDS = (4.0, 1.0, 0.25)  # smoothness weight of each round
+REGISTRATION_ROUNDS = (16.0, 4.0, 1.0, 0.25)  # smoothness weight of each round
+REGISTRATION_ITERATIONS = 3  # fits per round, each with fresh closest points
 # A hood is sewn up round the head, then its top (above this share of its
 # height) is pushed back over the head by this angle about the neck.
 HOOD_TOP = 0.7
@@ -86,6 +94,8 @@ class SewnGarmentStats:
     # Steps a hood was pushed back before it was let go (None: no hood);
     # fewer than the guide's steps when the push blew up and was undone.
     guided_steps: int | None = None
+    # How `garment/<class>` was registered (`registration_stamp`).
+    registered: dict[str, Any] = field(default_factory=dict)
     # Wall time stays out of the sample files (same seed, same bytes).
     seconds: dict[str, float] = field(default_factory=dict, compare=False)
 
@@ -102,42 +112,77 @@ def register_to_template(
     drape_vertices: NDArray[np.floating[Any]],
     drape_faces: NDArray[np.integer[Any]],
     rounds: tuple[float, ...] = REGISTRATION_ROUNDS,
+    iterations: int = REGISTRATION_ITERATIONS,
 ) -> tuple[NDArray[np.float64], float, float]:
     """Fit a template mesh (`start`, (m, 3), fitted to the body) onto a
-    draped garment: each round pulls every template vertex to its closest
-    point on the drape while a graph Laplacian keeps the displacement
-    smooth (weight per round), and the last result is projected onto the
-    drape.
+    draped garment, both ways: every template vertex is pulled to its
+    closest point on the drape and every drape vertex pulls the closest
+    point of the template (through its face's barycentric weights) to
+    itself, while a graph Laplacian keeps the displacement from `start`
+    smooth (one weight per round, `iterations` fits per round with fresh
+    closest points); the result is projected onto the drape.
+
+    The pulls from the drape carry the template's boundary out to a longer
+    sleeve, hem or waistband, which closest points from the template alone
+    never reach (a template vertex at a short template's hem finds its
+    nearest drape point beside it, not at the drape's hem).
 
     Returns the registered vertices and the mean distances template ->
     drape (before the projection: how far the template had to be pulled
     apart from it) and drape -> registered template (cloth the template
-    does not reach: a longer sleeve or hem).
+    does not reach).
     """
     from scipy.sparse import coo_matrix, diags, identity
-    from scipy.sparse.linalg import spsolve
+    from scipy.sparse.linalg import splu
 
     start = np.asarray(start, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
-    count = len(start)
+    drape_vertices = np.asarray(drape_vertices, dtype=np.float64)
+    count, drape_count = len(start), len(drape_vertices)
     edges = _edges(faces)
     adjacency = coo_matrix(
         (np.ones(2 * len(edges)), (edges.ravel(), edges[:, ::-1].ravel())), shape=(count, count)
     ).tocsr()
     degree = np.asarray(adjacency.sum(axis=1)).ravel()
     laplacian = identity(count) - diags(1.0 / np.maximum(degree, 1)) @ adjacency
-    normal_matrix = (laplacian.T @ laplacian).tocsc()
+    smoothness = (laplacian.T @ laplacian).tocsr()
+    anchored = smoothness @ start
+    # Both data terms count per vertex of their mesh; scaled so that each
+    # mesh weighs the same in all whatever its resolution.
+    drape_share = count / drape_count
     drape = MeshBVH(drape_vertices, drape_faces)
     current = start.copy()
+    rows = np.repeat(np.arange(drape_count), 3)
     for weight in rounds:
-        targets = drape.closest_points(current).points.astype(np.float64)
-        system = (identity(count) + weight * normal_matrix).tocsc()
-        displacement = spsolve(system, targets - start)
-        current = start + np.asarray(displacement).reshape(count, 3)
+        for _ in range(iterations):
+            targets = drape.closest_points(current).points.astype(np.float64)
+            back = MeshBVH(current, faces).closest_points(drape_vertices)
+            pull = coo_matrix(
+                (
+                    back.barycentric.astype(np.float64).ravel(),
+                    (rows, faces[back.face_ids].ravel()),
+                ),
+                shape=(drape_count, count),
+            ).tocsr()
+            system = identity(count) + drape_share * (pull.T @ pull) + weight * smoothness
+            right = targets + drape_share * (pull.T @ drape_vertices) + weight * anchored
+            factor = splu(system.tocsc())
+            current = np.stack([factor.solve(right[:, axis]) for axis in range(3)], axis=1)
     to_drape = float(drape.closest_points(current).distances.mean())
     registered = drape.closest_points(current).points.astype(np.float64)
-    back = MeshBVH(registered, faces).closest_points(drape_vertices).distances
-    return registered, to_drape, float(back.mean())
+    back_distances = MeshBVH(registered, faces).closest_points(drape_vertices).distances
+    return registered, to_drape, float(back_distances.mean())
+
+
+def registration_stamp(tpl: GarmentTemplate) -> dict[str, Any]:
+    """How a garment is registered into `tpl` now: the rounds, the fits
+    per round and the template's fingerprint (stored in each garment's
+    stats, so `sizer data register` redoes only what is out of date)."""
+    return {
+        "rounds": list(REGISTRATION_ROUNDS),
+        "iterations": REGISTRATION_ITERATIONS,
+        "template": template_fingerprint(tpl),
+    }
 
 
 def covered_by(
@@ -331,6 +376,7 @@ def _drape_garment(
         drape_to_registration=from_drape,
         drape_vertices=len(draped),
         guided_steps=None if guide is None else result.guide_steps,
+        registered=registration_stamp(tpl),
         seconds=seconds,
     )
     return draped, sewn, registered, stats
