@@ -111,7 +111,7 @@ class SizerNet(nn.Module):
 
     def set_size_means(self, means: torch.Tensor) -> None:
         """Set `size_means` (4, m, 3): the mean rest-frame offsets `D` of
-        each size in the training data (`sizer.training.typical_fits`)."""
+        each size in the training data (`sizer.training.export.size_means`)."""
         if not self.size_prior:
             raise ValueError("set_size_means: this SizerNet was built without size_prior")
         if tuple(means.shape) != tuple(self.size_means.shape):

@@ -27,7 +27,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -280,6 +280,7 @@ def _start_worker(parent: int) -> None:
     _WORKER["body"] = body.default_body()
 
 
+T = TypeVar("T")
 Made = tuple[str, float, str | None]  # sample id, wall time, why it failed (None: written)
 
 
@@ -315,13 +316,13 @@ def _log_timings(root: Path, results: Iterator[Made]) -> None:
             log.flush()
 
 
-def _progress(iterable: Iterator[Made], total: int) -> Iterator[Made]:
+def _progress(iterable: Iterator[T], total: int, desc: str = "draping") -> Iterator[T]:
     try:
         from tqdm import tqdm
     except ImportError:  # tqdm ships with sizer; this only guards odd installs
         yield from iterable
         return
-    yield from tqdm(iterable, total=total, desc="draping", unit="sample", smoothing=0.1)
+    yield from tqdm(iterable, total=total, desc=desc, unit="sample", smoothing=0.1)
 
 
 def synthesize(

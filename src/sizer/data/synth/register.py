@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from sizer.body import default_body
 from sizer.data.store import (
     Manifest,
     SampleEntry,
@@ -29,9 +30,10 @@ from sizer.data.store import (
     write_manifest,
     write_sample,
 )
-from sizer.data.synth.generate import _start_worker
+from sizer.data.synth.generate import _progress, _start_worker
 from sizer.data.synth.sewn import register_to_template, registration_stamp
 from sizer.data.synth.workers import imap_unordered
+from sizer.garments import garment_vertices, template
 
 __all__ = ["register_dataset"]
 
@@ -40,9 +42,6 @@ logger = logging.getLogger(__name__)
 
 def _register(job: tuple[str, SampleEntry]) -> tuple[str, int]:
     """Register one sample's stale garments again; (its id, how many)."""
-    from sizer.body import default_body
-    from sizer.garments import garment_vertices, template
-
     root, entry = job
     model = default_body()
     arrays = read_sample(root, entry, verify=False)
@@ -73,15 +72,6 @@ def _register(job: tuple[str, SampleEntry]) -> tuple[str, int]:
     return entry.id, redone
 
 
-def _progress(results: Iterator[tuple[str, int]], total: int) -> Iterator[tuple[str, int]]:
-    try:
-        from tqdm import tqdm
-    except ImportError:  # tqdm ships with sizer; this only guards odd installs
-        yield from results
-        return
-    yield from tqdm(results, total=total, desc="registering", unit="sample", smoothing=0.1)
-
-
 def register_dataset(root: str | os.PathLike[str], workers: int = 1) -> tuple[Manifest, int]:
     """Register every garment of the dataset in `root` whose stats do not
     carry the current `registration_stamp` (a generator-v2 dataset: its
@@ -101,6 +91,6 @@ def register_dataset(root: str | os.PathLike[str], workers: int = 1) -> tuple[Ma
         results: Iterator[tuple[str, int]] = map(_register, jobs)
     else:
         results = imap_unordered(_register, jobs, workers, _start_worker)
-    redone = sum(count for _, count in _progress(results, len(jobs)))
+    redone = sum(count for _, count in _progress(results, len(jobs), "registering"))
     logger.info("%s: %d garments registered again", root, redone)
     return write_manifest(root, manifest.body_model, manifest.generator, manifest.samples), redone

@@ -168,8 +168,9 @@ def register_to_template(
             right = targets + drape_share * (pull.T @ drape_vertices) + weight * anchored
             factor = splu(system.tocsc())
             current = np.stack([factor.solve(right[:, axis]) for axis in range(3)], axis=1)
-    to_drape = float(drape.closest_points(current).distances.mean())
-    registered = drape.closest_points(current).points.astype(np.float64)
+    landed = drape.closest_points(current)
+    to_drape = float(landed.distances.mean())
+    registered = landed.points.astype(np.float64)
     back_distances = MeshBVH(registered, faces).closest_points(drape_vertices).distances
     return registered, to_drape, float(back_distances.mean())
 
