@@ -72,7 +72,9 @@ test: build lint browser
 	cargo test --release
 	$(VENV)/bin/mypy src/sizer tests benches training docs
 	$(PY) -m mypy.stubtest sizer._core
-	$(PY) -m pytest
+	@# Two test processes, each test module kept whole on one (its module
+	@# fixtures are made once); the shared fixtures are made once per run.
+	$(PY) -m pytest -n 2 --dist loadscope
 
 format: $(DEPS_STAMP)
 	cargo fmt

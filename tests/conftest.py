@@ -7,10 +7,13 @@ them, never against themselves.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from filelock import FileLock
 from numpy.typing import NDArray
 
 from sizer.geometry import body_like, uv_sphere
@@ -26,16 +29,37 @@ def body() -> tuple[NDArray[np.float32], NDArray[np.int32]]:
     return body_like(30, 32, seed=3)
 
 
+def _made_once(
+    tmp_path_factory: pytest.TempPathFactory, name: str, make: Callable[[Path], object]
+) -> Path:
+    """The directory `name`, filled by `make` once per test run: under
+    pytest-xdist the first worker to ask makes it while the others wait,
+    and all of them read it (each worker has its own session fixtures)."""
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        root = tmp_path_factory.mktemp(name)
+        make(root)
+        return root
+    # Every worker's base temp directory sits in the run's own.
+    root = tmp_path_factory.getbasetemp().parent / name
+    with FileLock(f"{root}.lock"):
+        done = Path(f"{root}.made")  # beside it: the directory holds only what `make` wrote
+        if not done.exists():
+            root.mkdir(exist_ok=True)
+            make(root)
+            done.touch()
+    return root
+
+
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The `tiny` synthetic preset, draped once per session (about a minute
-    on two cores; needs newton)."""
+    """The `tiny` synthetic preset, draped once per test run (minutes on
+    two cores; needs newton)."""
     pytest.importorskip("newton")
     from sizer.data import synthesize
 
-    root = tmp_path_factory.mktemp("tiny")
-    synthesize(root, "tiny", seed=0, workers=2)
-    return root
+    return _made_once(
+        tmp_path_factory, "tiny", lambda root: synthesize(root, "tiny", seed=0, workers=2)
+    )
 
 
 @pytest.fixture(scope="session")
@@ -44,13 +68,19 @@ def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) 
     runs on the tiny preset of every network the applications use: the
     regressors, ParserNets for t-shirt, pants and the body, SizerNets for
     t-shirt and pants. Point SIZER_WEIGHTS at the directory to use them."""
+    made = _made_once(tmp_path_factory, "smoke", lambda root: _train_smoke(tiny_dataset, root))
+    return made / "weights"
+
+
+def _train_smoke(tiny_dataset: Path, root: Path) -> None:
     from sizer import body
     from sizer.training import load_config, train
     from sizer.training.config import preset_path
     from sizer.training.export import export_weights, typical_fits
 
-    runs = tmp_path_factory.mktemp("smoke_runs")
-    out = tmp_path_factory.mktemp("smoke_weights")
+    runs, out = root / "runs", root / "weights"
+    runs.mkdir()
+    out.mkdir()
     jobs = [("poseshape", "", "poseshape.pt")]
     jobs += [("parser", name, f"parser-{name}.pt") for name in ("t-shirt", "pants", "body")]
     jobs += [("sizer", name, f"sizer-{name}.pt") for name in ("t-shirt", "pants")]
@@ -66,7 +96,6 @@ def smoke_weights(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) 
         train(config)
         extras = typical_fits(tiny_dataset, garment_class, model) if task == "sizer" else None
         export_weights(Path(config.out) / "checkpoint.pt", out / file_name, extras)
-    return out
 
 
 def segment_distance(
