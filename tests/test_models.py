@@ -185,6 +185,46 @@ def test_parser_training_lowers_the_losses(
     assert all(after[name] < before[name] for name in before), (before, after)
 
 
+def test_parser_residual_reaches_past_the_input(
+    model: body.BodyModel, posed: tuple[torch.Tensor, ...]
+) -> None:
+    template = garments.template("shorts", model)
+    registration = posed[2]
+    start = cutout(template, registration)
+    # Every vertex 3 cm out along the normals, where the convex hull of its
+    # neighbourhood on the (mostly convex) leg does not reach.
+    faces = torch.as_tensor(template.faces, dtype=torch.long)
+    target = start + 0.03 * torch_vertex_normals(start, faces)
+    errors = {}
+    for residual in (False, True):
+        torch.manual_seed(0)
+        net = ParserNet(model, template, hidden=32, residual=residual)
+        out = net(registration)
+        # Untrained, the residual head adds nothing: the cut-out still.
+        torch.testing.assert_close(out.vertices, start, atol=2e-6, rtol=0)
+        assert (out.offsets is not None) == residual
+        if out.offsets is not None:
+            assert bool((out.offsets == 0).all())
+            naive = (out.weights[..., None] * registration[:, net.neighbours]).sum(dim=2)
+            torch.testing.assert_close(out.vertices - out.offsets, naive, atol=1e-6, rtol=1e-5)
+        net.mix.fill_(1.0)
+        optimiser = torch.optim.Adam(net.parameters(), lr=1e-2)
+        for _ in range(20):
+            optimiser.zero_grad()
+            torch.autograd.backward(losses.vertex_l1(net(registration).vertices, target))
+            optimiser.step()
+        with torch.no_grad():
+            out = net(registration)
+        errors[residual] = (out.vertices - target).norm(dim=-1).mean().item()
+        if out.offsets is not None:
+            # G = W M + r, the offsets on top of a convex combination.
+            naive = (out.weights[..., None] * registration[:, net.neighbours]).sum(dim=2)
+            torch.testing.assert_close(out.vertices - out.offsets, naive, atol=1e-6, rtol=1e-5)
+    assert errors[True] < 0.5 * errors[False], errors
+    with pytest.raises(ValueError, match="residual"):
+        ParserNet(model, template, arch="dense", hidden=8, residual=True)
+
+
 def test_sizer_net_starts_at_identity_and_learns(
     model: body.BodyModel, posed: tuple[torch.Tensor, ...]
 ) -> None:

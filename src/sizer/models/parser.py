@@ -34,7 +34,10 @@ pretraining of `W` towards `I^g` plays the same part), then blended in
 until `W = S`. (An earlier learned gate `sigmoid(g)` stayed shut for a
 whole run of the polo: its gradient at the cut-out is first-order in the
 loss terms, and the Laplacian's can outweigh the vertex term's.) `W`
-stays convex: a mix of two convex rows.
+stays convex: a mix of two convex rows. With `residual` (ParserNet,
+"local"), a per-vertex offset read from the shared network is added,
+`G = W M + r`: sewn cloth hangs where no input vertex lies (a loose hem, a
+skirt between the legs), out of reach of any convex combination.
 The garment network is `ParserNet` (here), the body network
 `BodyParserNet` (`sizer.models.body_parser`); both are a
 `NeighbourhoodParser`, which holds everything above.
@@ -77,6 +80,10 @@ GLOBAL_POINTS = 256
 # t-shirt, far slower than the dense network's last layer (whose logits
 # sum 256 such moves).
 VERTEX_LOGIT_SCALE = 100.0
+# The residual head's output unit (m). Adam moves each weight by about lr a
+# step, so an unscaled head could move a vertex by up to hidden * lr a step
+# (13 cm at 128 and 1e-3); in centimetres, about a millimetre.
+RESIDUAL_SCALE = 0.01
 
 
 @dataclass(frozen=True)
@@ -109,11 +116,14 @@ class ParserOutput:
         network's last slot is the smooth body vertex).
     soft_vertices: (B, m, 3) `S M`, the softmax branch alone; training
         supervises it too, so it learns before it is blended into `W`.
+    offsets: (B, m, 3) the residual `r` added to both (ParserNet with
+        `residual`), else None.
     """
 
     vertices: torch.Tensor
     weights: torch.Tensor
     soft_vertices: torch.Tensor
+    offsets: torch.Tensor | None = None
 
 
 class NeighbourhoodParser(nn.Module):
@@ -147,10 +157,14 @@ class NeighbourhoodParser(nn.Module):
         code: int,
         readout_rank: int,
         global_points: int,
+        residual: bool = False,
     ) -> None:
         super().__init__()
         if arch not in ("local", "dense"):
             raise ValueError(f"arch: expected 'local' or 'dense', got {arch!r}")
+        if residual and arch != "local":
+            raise ValueError("residual: only the 'local' architecture has a residual head")
+        self.residual = residual
         self.arch = arch
         self.k = k
         self.garment_class = garment_class
@@ -191,6 +205,10 @@ class NeighbourhoodParser(nn.Module):
                 nn.ReLU(),
                 zero_linear(hidden, slots),
             )
+            if residual:
+                # Reads the shared network's last hidden layer; zero, so the
+                # start is the cut-out still.
+                self.residual_head = zero_linear(hidden, 3)
         else:
             self.net = nn.Sequential(
                 nn.Linear((6 + skin_inputs) * body.num_vertices, hidden),
@@ -239,6 +257,7 @@ class NeighbourhoodParser(nn.Module):
         per-vertex inputs (B, V, e)."""
         batch = registration.shape[0]
         centre = registration.mean(dim=1, keepdim=True)  # (B, 1, 3)
+        offsets: torch.Tensor | None = None
         if self.arch == "local":
             gathered = sources[:, self.neighbours]  # (B, m, K, 3)
             cutout = (prior[..., None] * gathered).sum(dim=2)  # (B, m, 3)
@@ -263,7 +282,10 @@ class NeighbourhoodParser(nn.Module):
                 own = own + torch.einsum(
                     "mkr,br->bmk", self.vertex_readout, self.readout_code(code)
                 )
-            logits = self.net(features) + VERTEX_LOGIT_SCALE * own  # (B, m, K)
+            last_hidden = self.net[:-1](features)  # (B, m, H)
+            logits = self.net[-1](last_hidden) + VERTEX_LOGIT_SCALE * own  # (B, m, K)
+            if self.residual:
+                offsets = RESIDUAL_SCALE * self.residual_head(last_hidden)  # (B, m, 3)
         else:
             flat = torch.cat([registration - centre, normals, *extra], dim=-1).flatten(1)
             # (B, 6V), the body network's (B, 7V)
@@ -273,7 +295,12 @@ class NeighbourhoodParser(nn.Module):
         sources = sources.to(weights.dtype)
         vertices = torch_gather_sum(weights, self.neighbours, sources)
         soft_vertices = torch_gather_sum(soft, self.neighbours, sources)
-        return ParserOutput(vertices=vertices, weights=weights, soft_vertices=soft_vertices)
+        if offsets is not None:
+            vertices = vertices + offsets
+            soft_vertices = soft_vertices + offsets
+        return ParserOutput(
+            vertices=vertices, weights=weights, soft_vertices=soft_vertices, offsets=offsets
+        )
 
 
 class ParserNet(NeighbourhoodParser):
@@ -289,6 +316,10 @@ class ParserNet(NeighbourhoodParser):
         readout_rank: rank of the local network's per-vertex readout of the
             code (0: none).
         global_points: how many evenly spread vertices the global code reads.
+        residual: add a per-vertex offset `r` read from the shared network's
+            last hidden layer ("local" only), `G = W M + r`, so the layer
+            can reach cloth that no input vertex lies near (a sleeve or
+            hem hanging past the body, a skirt between the legs).
     """
 
     def __init__(
@@ -301,6 +332,7 @@ class ParserNet(NeighbourhoodParser):
         code: int = 64,
         readout_rank: int = 2,
         global_points: int = GLOBAL_POINTS,
+        residual: bool = False,
     ) -> None:
         template.check_body(body)
         rest = body.template.detach().cpu().double().numpy()
@@ -336,6 +368,7 @@ class ParserNet(NeighbourhoodParser):
             code,
             readout_rank,
             global_points,
+            residual,
         )
 
     def forward(
