@@ -15,12 +15,13 @@ import torch
 
 from sizer import body, garments, io
 from sizer.apps import SizeFit, parse_mesh, resize_garment
-from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, choose_size
+from sizer.apps.recommend import MAX_INSIDE, MAX_TIGHT, _stand_in, choose_size, target_gap_mm
 from sizer.cli import main
 from sizer.data import SizerDataset
 from sizer.models import BodyParserNet, SizerNet, pretrained
 from sizer.models.pretrained import load_pretrained, pretrained_classes, read_pretrained
-from sizer.sizes import SIZES
+from sizer.patterns.sizes import chart_size
+from sizer.sizes import CHART_STEPS, SIZES
 from sizer.training import load_model
 from sizer.training.export import export_weights, size_means, typical_fits
 
@@ -91,6 +92,7 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
     tpl = garments.template("t-shirt", model)
     training = SizerDataset(tiny_dataset, split="train", garment_class="t-shirt")
     by_size: dict[str, list[torch.Tensor]] = {}
+    by_step: dict[int, list[torch.Tensor]] = {}
     for index in range(len(training)):
         item = training[index]
         offsets = garments.garment_offsets(
@@ -101,7 +103,19 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
             item["pose"][None],
             item["trans"][None],
         )[0]
-        by_size.setdefault(item["sizes"]["t-shirt"], []).append(offsets)
+        size = item["sizes"]["t-shirt"]
+        by_size.setdefault(size, []).append(offsets)
+        # The wearer's chart size, from the body it was draped on.
+        smooth = model(item["betas"][None], item["pose"][None], trans=item["trans"][None])
+        measured = body.measure(
+            smooth.vertices[0].numpy(),
+            model.faces.numpy(),
+            smooth.joints[0].numpy(),
+            model.joint_names,
+            model.region_labels.numpy(),
+        )
+        step = SIZES.index(size) - SIZES.index(chart_size("t-shirt", measured))
+        by_step.setdefault(step, []).append(offsets)
     assert fits["mean_offsets"].shape == (len(SIZES), tpl.num_vertices, 3)
     for size, found in by_size.items():
         expected = torch.stack(found).mean(0)
@@ -109,6 +123,19 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
             fits["mean_offsets"][SIZES.index(size)], expected.float(), atol=1e-5, rtol=0
         )
         assert np.isfinite(float(fits["mean_gap_mm"][SIZES.index(size)]))
+    # The same by the size relative to the wearer's chart size.
+    assert fits["chart_offsets"].shape == (len(CHART_STEPS), tpl.num_vertices, 3)
+    assert set(by_step) & set(CHART_STEPS)
+    for step in CHART_STEPS:
+        gap = float(fits["chart_gap_mm"][CHART_STEPS.index(step)])
+        if step not in by_step:
+            assert np.isnan(gap)
+            continue
+        expected = torch.stack(by_step[step]).mean(0)
+        torch.testing.assert_close(
+            fits["chart_offsets"][CHART_STEPS.index(step)], expected.float(), atol=1e-5, rtol=0
+        )
+        assert np.isfinite(gap)
     # SizerNet's size prior: each size's mean, a size without samples the
     # nearest size's (the smaller on a tie).
     means = size_means(tiny_dataset, "t-shirt", model)
@@ -128,7 +155,7 @@ def test_load_pretrained_finds_and_checks(
     net = load_pretrained("sizer", "t-shirt")
     assert isinstance(net, SizerNet)
     assert not net.training
-    assert set(net.typical) == {"mean_offsets", "mean_gap_mm"}
+    assert set(net.typical) == {"mean_offsets", "mean_gap_mm", "chart_offsets", "chart_gap_mm"}
     # The smoke preset's size prior travels with the weights.
     assert net.size_prior
     present = torch.isfinite(net.typical["mean_gap_mm"])
@@ -249,6 +276,34 @@ def test_choose_size_follows_its_rule() -> None:
     result = choose_size(none, 9.0)
     assert result.size == "M"
     assert "largest" in result.reasons[-1]
+
+
+def test_fit_targets_come_from_the_chart_relative_fits(model: body.BodyModel) -> None:
+    net = SizerNet(model, garments.template("polo", model), hidden=8)
+    net.typical["mean_gap_mm"] = torch.tensor([5.0, 10.0, 15.0, 20.0])
+    # Weights without chart fits (generator v1): the gap of S, M or L.
+    assert [target_gap_mm(net, fit) for fit in ("slim", "regular", "loose")] == [5, 10, 15]
+    # With them: one size below the wearer's chart size, the chart's, one above.
+    net.typical["chart_gap_mm"] = torch.tensor([float("nan"), 12.0, 18.0])
+    assert target_gap_mm(net, "regular") == 12.0
+    assert target_gap_mm(net, "loose") == 18.0
+    with pytest.raises(ValueError, match="no 'slim' fit"):
+        target_gap_mm(net, "slim")
+    with pytest.raises(ValueError, match="fit: expected one of"):
+        target_gap_mm(net, "baggy")
+    # Without the person's garment, the typical garment of the chart's size
+    # stands in where the training data has one, else that of `size_in`.
+    count = net.num_vertices
+    net.typical["mean_offsets"] = torch.arange(4.0)[:, None, None].expand(4, count, 3)
+    net.typical["chart_offsets"] = 10 + torch.arange(3.0)[:, None, None].expand(3, count, 3)
+    offsets, size = _stand_in(net, "L", SIZES.index("S"))
+    assert size == SIZES.index("L")
+    torch.testing.assert_close(offsets, net.typical["chart_offsets"][1])
+    net.typical["chart_gap_mm"] = torch.tensor([8.0, float("nan"), 18.0])
+    offsets, size = _stand_in(net, "L", SIZES.index("S"))
+    assert size == SIZES.index("S")
+    torch.testing.assert_close(offsets, net.typical["mean_offsets"][0])
+    assert _stand_in(net, None, 1)[1] == 1  # a class without a size chart
 
 
 def test_recommend_command(

@@ -10,10 +10,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["SIZES", "size_index", "size_steps"]
+__all__ = ["CHART_STEPS", "SIZES", "size_index", "size_steps"]
 
 SIZES = ("S", "M", "L", "XL")
 BASE = "M"  # the size a grade starts from: one step per letter either way
+# Sizes relative to the one a garment's size chart gives its wearer, for
+# which the training data's typical fits are kept: one below, the chart's,
+# one above.
+CHART_STEPS = (-1, 0, 1)
 
 
 def size_index(label: Any, name: str = "size") -> int:

@@ -8,16 +8,17 @@ the chest, waist and hip lines (cm) and the fit map (`sizer.apps.fitmap`:
 every vertex's gap, the tight regions named). A size is ruled out when
 more than `MAX_INSIDE` of it is inside or more than `MAX_TIGHT` clings; of
 the others, the one whose mean gap is nearest the wanted fit's is
-recommended. The wanted gap is the training data's typical mean gap of S
-("slim"), M ("regular") or L ("loose") for the class, kept in the SizerNet
-weights file. Beside it stands the size the class's size chart gives the
-body's measurements (`sizer.patterns.sizes.chart_size`), and whether the
-fit agrees.
-
-On the synthetic data every size is graded on the wearer's own body (M
-has the class's ease on everyone), so "regular" mostly gives M there;
-with garments of fixed sizes (real SIZER data) the same rule picks
-different sizes for different bodies.
+recommended. The wanted gap comes from the training data's typical fits,
+kept in the SizerNet weights file: with garments made to one size table
+for every wearer (generator v2), the typical mean gap of a garment one
+size below the wearer's chart size ("slim"), of the chart's size
+("regular") or one above ("loose"); with weights that lack those (trained
+on generator v1, where every size is graded on the wearer's own body, so
+"regular" gives M to nearly everyone), the typical gap of S, M or L.
+Beside it stands the size the class's size chart gives the body's
+measurements (`sizer.patterns.sizes.chart_size`), and whether the fit
+agrees. Without the person's own garment, the typical garment of the
+body's chart size (v2 weights; of `size_in` otherwise) stands in.
 """
 
 from __future__ import annotations
@@ -39,10 +40,11 @@ from sizer.fit import torso_ease
 from sizer.garments import GarmentTemplate, template
 from sizer.models import SizerNet
 from sizer.patterns.sizes import SIZE_TABLES, chart_size
-from sizer.sizes import SIZES
+from sizer.sizes import CHART_STEPS, SIZES
 
 __all__ = [
     "FITS",
+    "GRADED_FITS",
     "MAX_INSIDE",
     "MAX_TIGHT",
     "Recommendation",
@@ -56,7 +58,10 @@ __all__ = [
 
 MAX_TIGHT = 0.3
 MAX_INSIDE = 0.02
-FITS = {"slim": "S", "regular": "M", "loose": "L"}
+# Each fit as a step from the chart's size (`CHART_STEPS`), and as the
+# absolute size whose typical gap it wants from weights without chart fits.
+FITS = {"slim": -1, "regular": 0, "loose": 1}
+GRADED_FITS = {"slim": "S", "regular": "M", "loose": "L"}
 
 
 @dataclass(frozen=True)
@@ -119,7 +124,8 @@ def recommend(
     `pose` (J, 3; default A-pose) at `trans` (3,; default 0). `garment`
     (m, 3) (or a mesh object in its template's order) is the person's own
     garment in `size_in` (e.g. parsed from a scan); without one, the
-    training data's mean garment of `size_in` on this body stands in.
+    training data's typical garment of the body's chart size stands in
+    (of `size_in` for weights without chart fits).
     `under` (V, 3) is the body the fits are measured against, e.g. the
     body under the clothing that parsed `garment` (`ParsedMesh.body`);
     default: the smooth body `M(β, θ)`. A parsed garment follows the body
@@ -137,9 +143,11 @@ def recommend(
     index_in = check_size(size_in, "size_in")
     joints, shift = check_pose(pose, trans, model)
     posed = session.posed_body(check_betas(betas, model), joints, shift)
+    surface = posed.surface if under is None else posed.under(under)
+    chart, measurements = chart_for(garment_class, surface)
     if garment is None:
-        offsets = _typical(network, "mean_offsets")[index_in][None]
-        garment = posed.frame(tpl).pose(offsets)[0].numpy()
+        offsets, index_in = _stand_in(network, chart, index_in)
+        garment = posed.frame(tpl).pose(offsets[None])[0].numpy()
     vertices_in = np.asarray(_arrays.vertices_of(garment), dtype=np.float32)
     if vertices_in.shape != (tpl.num_vertices, 3):
         raise ValueError(
@@ -147,15 +155,38 @@ def recommend(
             f"got {vertices_in.shape}"
         )
     predicted = resize_on(posed, network, vertices_in, index_in, range(len(SIZES)))
-    surface = posed.surface if under is None else posed.under(under)
     fits = measure_fits(tpl, surface, dict(zip(SIZES, predicted, strict=True)))
-    return choose_size(fits, target_gap_mm(network, fit), fit, *chart_for(garment_class, surface))
+    return choose_size(fits, target_gap_mm(network, fit), fit, chart, measurements)
+
+
+def _stand_in(network: SizerNet, chart: str | None, index_in: int) -> tuple[torch.Tensor, int]:
+    """The typical offsets (m, 3) that stand in for the person's garment,
+    and their size: of the body's chart size where the weights have it,
+    else of size `index_in`."""
+    typical = network.typical
+    at_chart = CHART_STEPS.index(0)
+    charted = chart is not None and "chart_gap_mm" in typical
+    if charted and bool(torch.isfinite(typical["chart_gap_mm"][at_chart])):
+        return typical["chart_offsets"][at_chart], SIZES.index(str(chart))
+    return _typical(network, "mean_offsets")[index_in], index_in
 
 
 def target_gap_mm(network: SizerNet, fit: str = "regular") -> float:
-    """The wanted mean gap (mm) of `fit`: the training data's typical mean
-    gap of its size for the network's class."""
-    return float(_typical(network, "mean_gap_mm")[SIZES.index(FITS[fit])])
+    """The wanted mean gap (mm) of `fit` for the network's class: the
+    training data's typical mean gap of garments `FITS[fit]` sizes from
+    their wearer's chart size, or, for weights without chart fits, of the
+    size `GRADED_FITS[fit]`."""
+    if fit not in FITS:
+        raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
+    if "chart_gap_mm" in network.typical:
+        gap = float(network.typical["chart_gap_mm"][CHART_STEPS.index(FITS[fit])])
+        if gap != gap:  # NaN: no training garment that many sizes from its chart size
+            raise ValueError(
+                f"the {network.garment_class} SizerNet's training data has no garment "
+                f"{FITS[fit]:+d} size from its wearer's chart size: no {fit!r} fit"
+            )
+        return gap
+    return float(_typical(network, "mean_gap_mm")[SIZES.index(GRADED_FITS[fit])])
 
 
 def chart_for(garment_class: str, surface: BodySurface) -> tuple[str | None, BodyMeasurements]:

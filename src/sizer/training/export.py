@@ -10,12 +10,13 @@ from pathlib import Path
 import torch
 
 from sizer import metrics
-from sizer.body import BodyModel, default_body
+from sizer.body import BodyModel, default_body, measure
 from sizer.data import SizerDataset
 from sizer.garments import garment_frame, template
 from sizer.models.pretrained import FORMAT, STORED
 from sizer.models.registry import build_network, learned_names
-from sizer.sizes import SIZES
+from sizer.patterns.sizes import SIZE_TABLES, chart_size
+from sizer.sizes import CHART_STEPS, SIZES
 from sizer.training.checkpoint import load_checkpoint
 
 __all__ = ["export_weights", "size_means", "typical_fits"]
@@ -67,14 +68,21 @@ def typical_fits(
     class: "mean_offsets" (4, m, 3), the mean offsets `D` of each size in
     the template's rest frame (zero for a size with no samples), and
     "mean_gap_mm" (4,), each size's mean garment-to-body gap (NaN where
-    none)."""
+    none). For a class with a size table, also the same by the size
+    relative to the wearer's chart size (`sizer.patterns.sizes.chart_size`
+    of the body's measurements): "chart_offsets" (3, m, 3) and
+    "chart_gap_mm" (3,) of the garments one size below the chart's, the
+    chart's and one above (`CHART_STEPS`)."""
 
     tpl = template(garment_class, body)
     samples = SizerDataset(data, split="train", garment_class=garment_class)
     if not len(samples):
         raise ValueError(f"{data}: no training samples of {garment_class!r}")
+    charted = garment_class in SIZE_TABLES
     offsets = torch.zeros(len(SIZES), tpl.num_vertices, 3, dtype=torch.float64)
     gaps: list[list[float]] = [[] for _ in SIZES]
+    chart_offsets = torch.zeros(len(CHART_STEPS), tpl.num_vertices, 3, dtype=torch.float64)
+    chart_gaps: list[list[float]] = [[] for _ in CHART_STEPS]
     faces = body.faces.numpy()
     for index in range(len(samples)):
         item = samples[index]
@@ -83,16 +91,38 @@ def typical_fits(
         garment = item["garments"][garment_class][None]
         with torch.no_grad():
             frame = garment_frame(body, tpl, betas, pose, trans, garment)
-            offsets[size] += frame.unpose(garment)[0].double()
-            smooth = body(betas, pose, trans=trans).vertices[0]
-        gaps[size].append(float(metrics.mean_gap(garment[0].numpy(), smooth.numpy(), faces)))
+            rest_offsets = frame.unpose(garment)[0].double()
+            smooth = body(betas, pose, trans=trans)
+        vertices = smooth.vertices[0].numpy()
+        gap = float(metrics.mean_gap(garment[0].numpy(), vertices, faces))
+        offsets[size] += rest_offsets
+        gaps[size].append(gap)
+        if charted:
+            measured = measure(
+                vertices,
+                faces,
+                smooth.joints[0].numpy(),
+                body.joint_names,
+                body.region_labels.cpu().numpy(),
+            )
+            step = size - SIZES.index(chart_size(garment_class, measured))
+            if step in CHART_STEPS:
+                chart_offsets[CHART_STEPS.index(step)] += rest_offsets
+                chart_gaps[CHART_STEPS.index(step)].append(gap)
+    typical = {"mean_offsets": _means(offsets, gaps), "mean_gap_mm": _mean_gaps(gaps)}
+    if charted:
+        typical["chart_offsets"] = _means(chart_offsets, chart_gaps)
+        typical["chart_gap_mm"] = _mean_gaps(chart_gaps)
+    return typical
+
+
+def _means(sums: torch.Tensor, gaps: list[list[float]]) -> torch.Tensor:
     counts = torch.tensor([max(len(g), 1) for g in gaps], dtype=torch.float64)
-    return {
-        "mean_offsets": (offsets / counts[:, None, None]).float(),
-        "mean_gap_mm": torch.tensor(
-            [sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32
-        ),
-    }
+    return (sums / counts[:, None, None]).float()
+
+
+def _mean_gaps(gaps: list[list[float]]) -> torch.Tensor:
+    return torch.tensor([sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32)
 
 
 def size_means(data: str | os.PathLike[str], garment_class: str, body: BodyModel) -> torch.Tensor:
