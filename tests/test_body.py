@@ -235,6 +235,21 @@ def test_betas_std_and_sampling(model_arrays: dict[str, np.ndarray]) -> None:
     torch.testing.assert_close(model.sample_betas(3, seed=2), model.sample_betas(3, seed=2))
 
 
+def test_default_body_samples_do_not_hang_on_rounding() -> None:
+    """The default body's shape covariance is the identity up to rounding
+    (1e-13). A factorisation that depends on that rounding (the singular
+    vectors of a near-identity can be any rotation) draws other bodies on
+    another CPU from one seed; the samples must be the seed's standard
+    normal draws, whatever the rounding."""
+    model = body.load()
+    cov = model.data.betas_cov
+    assert np.abs(cov - np.eye(len(cov))).max() < 1e-9
+    draws = np.random.default_rng(9).standard_normal((5, len(cov)))
+    expected = model.data.betas_mean + draws @ np.linalg.cholesky(cov).T
+    np.testing.assert_allclose(model.sample_betas(5, seed=9).numpy(), expected, atol=1e-6)
+    np.testing.assert_allclose(model.sample_betas(5, seed=9).numpy(), draws, atol=1e-6)
+
+
 def test_smpl_regions_come_from_the_dominant_joint() -> None:
     weights = np.zeros((3, 24))
     weights[0, 4] = 1  # left knee -> shin

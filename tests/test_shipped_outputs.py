@@ -3,7 +3,9 @@ the weights must still load into the same networks and give the same
 numbers. The values were computed once with the shipped weights (float32
 on CPU); a refactor that rebuilds a network differently (a missing
 buffer, another layer order, a lost `mix`) moves them by millimetres,
-while float noise between machines stays below the tolerance."""
+while float noise between machines stays below the tolerance. (They were
+pinned again when `sample_betas` moved to the Cholesky factor: with numpy's
+default SVD the sampled subject itself depended on the CPU.)"""
 
 from __future__ import annotations
 
@@ -20,28 +22,28 @@ from sizer.geometry import vertex_normals
 
 METRES = 2e-5  # 0.02 mm
 PINNED = {
-    "betas": [0.919523, 1.057055, -1.210833, 0.479016],
+    "betas": [-0.84104, -0.692213, -0.477028, 0.337396],
     "pose": [
-        -0.000109,
-        4.3e-05,
-        0.000279,
-        -0.022223,
-        0.011155,
-        0.000193,
-        0.023825,
-        0.018857,
-        -0.025925,
+        -0.000285,
+        -0.000254,
+        8.9e-05,
+        0.003543,
+        0.006691,
+        -0.014934,
+        0.002673,
+        -0.000847,
+        -0.014124,
     ],
-    "trans": [-0.000721, -0.006394, 0.007206],
-    "smooth": [0.000307, -0.134165, 0.129871],
-    "body": [0.000329, -0.134158, 0.129865],
-    "body1000": [-0.042363, -0.088887, 0.581292],
-    "tee": [-0.000479, -0.032008, 0.264828],
-    "tee10": [-0.167487, -0.066933, 0.508444],
-    "pants": [-0.000355, -0.028479, -0.261512],
-    "pants10": [-0.054471, 0.116459, 0.092771],
-    "S": [-0.001274, -0.031875, 0.272418],
-    "gaps": [6.0087, 9.4327, 13.7669, 16.7253],
+    "trans": [0.000206, 0.000677, -0.003834],
+    "smooth": [0.000303, -0.139133, 0.238517],
+    "body": [0.000326, -0.139137, 0.238539],
+    "body1000": [-0.046054, -0.081445, 0.735758],
+    "tee": [-0.000455, -0.02404, 0.39853],
+    "tee10": [-0.195747, -0.060021, 0.645135],
+    "pants": [-0.000298, -0.015184, -0.161729],
+    "pants10": [-0.048232, 0.086209, 0.21963],
+    "S": [-0.001275, -0.024349, 0.406301],
+    "gaps": [5.7976, 9.4402, 13.6901, 16.6473],
 }
 
 

@@ -91,7 +91,14 @@ class BodyModel(nn.Module):
         """`n` shape vectors (n, num_betas) from the model's shape distribution
         (for SMPL files, the standard normal its β are normalised to)."""
         rng = np.random.default_rng(seed)
-        samples = rng.multivariate_normal(self.data.betas_mean, self.data.betas_cov, size=n)
+        # By the Cholesky factor, which is unique, not numpy's default SVD:
+        # the default body's covariance is the identity up to rounding, whose
+        # singular vectors can be any rotation, picked by that rounding and by
+        # the CPU's LAPACK kernels, so one seed gave other bodies (other
+        # datasets, another demo subject) on other machines.
+        samples = rng.multivariate_normal(
+            self.data.betas_mean, self.data.betas_cov, size=n, method="cholesky"
+        )
         return torch.tensor(samples, dtype=self.template.dtype, device=self.template.device)
 
     def forward(
