@@ -172,7 +172,10 @@ def test_parser_training_lowers_the_losses(
 
     # Past the schedule's ramp: W is the softmax branch, a blurred cut-out.
     net.mix.fill_(1.0)
-    optimiser = torch.optim.Adam(net.parameters(), lr=1e-2)
+    # At 1e-2 the run was chaotic: a vertex loss down to 0.34 of its start
+    # on one thread, 0.88 on two, tripled on other bodies; 3e-3 gives
+    # 0.22 on every body and thread count tried.
+    optimiser = torch.optim.Adam(net.parameters(), lr=3e-3)
     before = {name: value.item() for name, value in terms().items()}
     for _ in range(30):
         optimiser.zero_grad()

@@ -17,7 +17,7 @@ import pytest
 import torch
 import trimesh
 
-from sizer import body, io
+from sizer import body, garments, io
 from sizer.data import read_manifest
 from sizer.data.synth.capture import Capture, depth_cloud, scanner_mesh
 from sizer.data.synth.scan import scan_like
@@ -112,6 +112,17 @@ def test_a_cube_is_no_person(model: body.BodyModel) -> None:
     points[np.arange(6000), side] = np.sign(rng.uniform(-1, 1, 6000)) * 0.6
     with pytest.raises(ValueError, match="does not look like a person"):
         register(points, body=model)
+
+
+def test_a_lone_garment_is_no_person(model: body.BodyModel) -> None:
+    """A body wraps a lone t-shirt closely (most of its points lie within
+    `FAR` of the torso), but not within the shirt's height."""
+    tpl = garments.template("t-shirt", model)
+    betas = model.sample_betas(3, seed=2)
+    for index in range(3):
+        shirt = garments.garment_vertices(model, tpl, betas[index : index + 1])[0].numpy()
+        with pytest.raises(ValueError, match="does not look like a person"):
+            register(shirt, tpl.faces, body=model)
 
 
 def _joints(model: body.BodyModel, sample: Any) -> dict[str, np.ndarray]:

@@ -271,7 +271,9 @@ def test_every_class_sews_and_drapes_on_a_slim_adult(slim_adult: tuple, garment_
     lower = garment_class in ("shorts", "skirt")
     height = m.landmarks.hip if lower else m.landmarks.chest
     up = m.landmarks.up
-    band = np.abs(garment @ up - height) < 0.01
+    # ±2 cm: at the coarse 3 cm spacing a ±1 cm band held as few as six
+    # vertices of a loose dress shirt, whose hull fell short of the skin.
+    band = np.abs(garment @ up - height) < 0.02
     torso = band & (np.abs((garment - out.joints[0][0].numpy()) @ m.landmarks.right) < 0.2)
     flat = garment[torso] - np.outer(garment[torso] @ up, up)
     basis = np.linalg.svd(flat - flat.mean(0))[2][:2]  # the horizontal plane

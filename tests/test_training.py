@@ -46,6 +46,10 @@ def test_training_lowers_the_loss(
         out=str(tmp_path),
         garment_class=garment_class,
         epochs=epochs,
+        # With one training sample per size (as the tiny split can have) the
+        # size prior is each pair's target exactly: the loss starts at
+        # 2e-5 and can only rise. The loop is tested on the plain network.
+        model={"size_prior": False} if task == "sizer" else None,
     )
     result = train(config)
     train_rows = [row for row in result.metrics if row.split == "train"]
@@ -302,9 +306,11 @@ def test_two_ddp_processes_equal_one(tiny_dataset: Path, tmp_path: Path) -> None
     one = load_checkpoint(tmp_path / "one" / "checkpoint.pt")
     two = load_checkpoint(tmp_path / "two" / "checkpoint.pt")
     # The same samples in every step, split over two ranks whose gradients
-    # DDP averages: the same updates up to float summation order.
+    # DDP averages: the same updates up to float summation order. Adam
+    # divides by the gradient's scale, so where a gradient is near zero that
+    # order shows (one weight of 476,700 was 1.5e-6 off).
     for name, value in one["model"].items():
-        torch.testing.assert_close(two["model"][name], value, atol=1e-6, rtol=1e-4)
+        torch.testing.assert_close(two["model"][name], value, atol=1e-5, rtol=1e-4)
     assert two["metrics"][0]["loss"] == pytest.approx(one["metrics"][0]["loss"], rel=1e-5)
 
 

@@ -11,7 +11,7 @@ girths are cuts across the bone through that limb's own regions, within
 |---|---|
 | height | top of the head to the lowest point (the soles), along up |
 | chest (bust) | largest torso girth from the spine2 joint up to 6 cm below the shoulder joints |
-| underbust | smallest torso girth 4 to 14 cm below the chest line |
+| underbust | smallest torso girth 4 to 14 cm below the chest line (at 1.70 m; scaled by height) |
 | waist | smallest torso girth between the chest line and the pelvis joint |
 | hip | largest girth (torso, hips, thighs) from crotch + 4 cm to pelvis joint + 8 cm |
 | thigh | 20 % of the way from hip to knee joint, across the thigh |
@@ -44,6 +44,12 @@ __all__ = ["BodyMeasurements", "Landmarks", "body_frame", "measure"]
 
 LIMB_RADIUS = 0.2  # m: a limb section is taken within this distance of its bone
 _STEPS = 15  # heights tried when searching a largest or smallest girth
+# The underbust's window is in proportion to the height: in fixed
+# centimetres it covered less of a larger body, and a sampled adult
+# scaled by 1.1 measured 1.15 times the underbust (its smallest girth had
+# been at the window's far end).
+UNDERBUST_WINDOW = (0.04, 0.14)  # m below the chest line at REFERENCE_HEIGHT
+REFERENCE_HEIGHT = 1.70
 
 
 @dataclass(frozen=True)
@@ -167,7 +173,9 @@ def measure(
     floor, crown = float(heights.min()), float(heights.max())
     shoulder_height = float(np.mean([joint[f"{s}_shoulder"] @ up for s in ("left", "right")]))
     chest, chest_height = search(float(joint["spine2"] @ up), shoulder_height - 0.06, max)
-    underbust, _ = search(chest_height - 0.14, chest_height - 0.04, min)
+    proportion = (crown - floor) / REFERENCE_HEIGHT
+    nearest, farthest = (proportion * offset for offset in UNDERBUST_WINDOW)
+    underbust, _ = search(chest_height - farthest, chest_height - nearest, min)
     waist, waist_height = search(float(centre @ up), chest_height, min)
     hips_region = labels == REGIONS.index("hips")
     mid = np.abs((points - centre) @ right) < 0.03

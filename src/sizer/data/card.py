@@ -29,7 +29,10 @@ class DataCard:
     samples, subjects: totals; splits: split -> samples.
     counts: class -> size -> samples wearing that class in that size.
     area_change: class -> (size, next size) -> mean relative change of the
-        draped area from one size to the next (same subject and outfit).
+        draped area from one size to the next (same subject and outfit;
+        garments with an edge over `OVERSTRETCHED` left out: caught cloth
+        inflates the area, the heavier subject's L t-shirt of the tiny
+        preset by 30 %).
     mean_gap: class -> size -> mean signed vertex-to-body distance (m).
     penetration: share of all garment vertices that ended the simulation
         inside the body (moved back out by the generator).
@@ -209,7 +212,8 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             name, size = stats["garment_class"], stats["size"]
             counts[name][size] += 1
             gaps[name][size].append(stats["mean_gap"])
-            areas[(entry.subject, outfit, name)][size] = stats["area"]
+            if stats["max_stretch"] <= OVERSTRETCHED:  # caught cloth is not the size's area
+                areas[(entry.subject, outfit, name)][size] = stats["area"]
             shapes[(entry.subject, outfit, name)][size] = sample.garments[name]
             inside += stats["fixed"]
             # v2 repairs the raw drape, v1 the garment in template topology.

@@ -54,7 +54,10 @@ __all__ = [
 # where it lies inside it.
 SKIN = ("head", "hand", "lower_arm", "foot")
 # After the facing search, a scan with more than NOT_A_PERSON of its points
-# farther than FAR from the best body is not a person (or not one standing).
+# farther than FAR from the best body is not a person (or not one standing);
+# nor is one that leaves more than NOT_A_PERSON of that body's vertices
+# above or below it by FAR: a body can wrap a lone garment closely, but not
+# within the garment's height.
 FAR = 0.1
 NOT_A_PERSON = 0.3
 # Joints posed in the coarse stage (the trunk and the limbs' first joints).
@@ -327,7 +330,9 @@ def fit_body(
 
     Raises:
         ValueError: the best heading's body leaves more than `NOT_A_PERSON`
-            of the scan farther than `FAR` (not a standing person).
+            of the scan farther than `FAR`, or more than `NOT_A_PERSON` of
+            its own vertices lie beyond the scan's height by `FAR` (not a
+            standing person).
     """
     rng = np.random.default_rng(seed)
     surface = ScanSurface(scan)
@@ -374,6 +379,14 @@ def fit_body(
         raise ValueError(
             f"the scan does not look like a person: the best body fit leaves {100 * far:.0f} % "
             f"of it more than {100 * FAR:.0f} cm away"
+        )
+    heights = vertices[best, :, 2].numpy()
+    low, high = float(scan.samples[:, 2].min()) - FAR, float(scan.samples[:, 2].max()) + FAR
+    beyond = float(np.mean((heights < low) | (heights > high)))
+    if beyond > NOT_A_PERSON:
+        raise ValueError(
+            f"the scan does not look like a person: {100 * beyond:.0f} % of the best body fit "
+            f"lies more than {100 * FAR:.0f} cm above or below it"
         )
 
     started = time.perf_counter()
