@@ -23,7 +23,7 @@ from sizer.models.pretrained import load_pretrained, pretrained_classes, read_pr
 from sizer.patterns.sizes import chart_size
 from sizer.sizes import CHART_STEPS, SIZES
 from sizer.training import load_model
-from sizer.training.export import export_weights, size_means, typical_fits
+from sizer.training.export import export_weights, paired_size_means, size_means, typical_fits
 
 
 @pytest.fixture
@@ -93,6 +93,7 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
     training = SizerDataset(tiny_dataset, split="train", garment_class="t-shirt")
     by_size: dict[str, list[torch.Tensor]] = {}
     by_step: dict[int, list[torch.Tensor]] = {}
+    by_wearer: dict[str, dict[int, torch.Tensor]] = {}
     for index in range(len(training)):
         item = training[index]
         offsets = garments.garment_offsets(
@@ -105,6 +106,7 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
         )[0]
         size = item["sizes"]["t-shirt"]
         by_size.setdefault(size, []).append(offsets)
+        by_wearer.setdefault(item["subject"], {})[SIZES.index(size)] = offsets
         # The wearer's chart size, from the body it was draped on.
         smooth = model(item["betas"][None], item["pose"][None], trans=item["trans"][None])
         measured = body.measure(
@@ -136,13 +138,51 @@ def test_typical_fits_are_each_sizes_mean(tiny_dataset: Path, model: body.BodyMo
             fits["chart_offsets"][CHART_STEPS.index(step)], expected.float(), atol=1e-5, rtol=0
         )
         assert np.isfinite(gap)
-    # SizerNet's size prior: each size's mean, a size without samples the
-    # nearest size's (the smaller on a tie).
+    # SizerNet's size prior: from one size to the next, the same wearer's
+    # mean change (the tiny preset has one outfit per subject).
     means = size_means(tiny_dataset, "t-shirt", model)
-    held = [SIZES.index(size) for size in by_size]
-    for index in range(len(SIZES)):
-        nearest = min(held, key=lambda other: (abs(other - index), other))
-        torch.testing.assert_close(means[index], fits["mean_offsets"][nearest], atol=0, rtol=0)
+    for index in range(len(SIZES) - 1):
+        changes = [
+            sizes[index + 1] - sizes[index]
+            for sizes in by_wearer.values()
+            if index in sizes and index + 1 in sizes
+        ]
+        if changes:
+            torch.testing.assert_close(
+                means[index + 1] - means[index], torch.stack(changes).mean(0), atol=1e-5, rtol=0
+            )
+
+
+def test_paired_size_means_follow_the_wearer_not_the_crowd() -> None:
+    """Each wearer's offsets grow by `step` a size from their own base, and
+    larger wearers (smaller offsets) wear larger sizes, as sizes round the
+    chart size: the plain means of the sizes hardly grow, the paired ones
+    grow by `step` exactly and keep the overall mean."""
+    step = torch.full((5, 3), 0.004)
+    wearers = []
+    for first, base in [(0, 0.012), (0, 0.010), (1, 0.006), (1, 0.004), (2, 0.0), (2, -0.002)]:
+        wearers.append(
+            {size: torch.full((5, 3), base) + size * step for size in (first, first + 1)}
+        )
+    means = paired_size_means(wearers)
+    assert means.shape == (len(SIZES), 5, 3)
+    for index in range(len(SIZES) - 1):
+        torch.testing.assert_close(means[index + 1] - means[index], step, atol=1e-7, rtol=0)
+    everything = torch.stack([offsets for sizes in wearers for offsets in sizes.values()])
+    weights = torch.tensor([sum(index in sizes for sizes in wearers) for index in range(4)])
+    torch.testing.assert_close(
+        (weights[:, None, None] * means).sum(0) / weights.sum(),
+        everything.mean(0),
+        atol=1e-7,
+        rtol=0,
+    )
+    plain = [
+        torch.stack([sizes[index] for sizes in wearers if index in sizes]).mean(0)
+        for index in range(4)
+    ]
+    assert float((plain[3] - plain[0]).mean()) < 0.5 * float(3 * step.mean())
+    with pytest.raises(ValueError, match="no garments"):
+        paired_size_means([])
 
 
 def test_load_pretrained_finds_and_checks(
@@ -156,12 +196,14 @@ def test_load_pretrained_finds_and_checks(
     assert isinstance(net, SizerNet)
     assert not net.training
     assert set(net.typical) == {"mean_offsets", "mean_gap_mm", "chart_offsets", "chart_gap_mm"}
-    # The smoke preset's size prior travels with the weights.
+    # The smoke preset's size prior travels with the weights: on the tiny
+    # split (one garment a size, each wearer's pair consistent) the paired
+    # means are the sizes' means, up to their float16 storage.
     assert net.size_prior
     present = torch.isfinite(net.typical["mean_gap_mm"])
     assert present.any()
     torch.testing.assert_close(
-        net.size_means[present], net.typical["mean_offsets"][present], atol=1e-6, rtol=0
+        net.size_means[present], net.typical["mean_offsets"][present], atol=1e-4, rtol=0
     )
     assert isinstance(load_pretrained("parser", "body"), BodyParserNet)
     assert load_pretrained("pose")(torch.zeros(1, model.num_vertices, 3)).shape == (

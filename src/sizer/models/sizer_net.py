@@ -13,7 +13,8 @@ starts at zero, so an untrained SizerNet returns its input garment (with
 `size_prior`: the input plus the mean change between the sizes).
 
 With `size_prior`, the network also holds the training data's mean offsets
-of each size (`size_means` (4, m, 3), set by training) and starts from the
+of each size, paired so that their differences are the same wearer's mean
+change (`size_means` (4, m, 3), set by training) and starts from the
 other size's mean plus a learned share (`kept_deviation`, 1 at the start)
 of the input's deviation from its own size's mean; the decoder reads both
 sizes' means and that deviation. On sewn
@@ -110,8 +111,9 @@ class SizerNet(nn.Module):
         return ("size_means",) if self.size_prior else ()
 
     def set_size_means(self, means: torch.Tensor) -> None:
-        """Set `size_means` (4, m, 3): the mean rest-frame offsets `D` of
-        each size in the training data (`sizer.training.export.size_means`)."""
+        """Set `size_means` (4, m, 3): rest-frame offsets `D` of each size
+        whose differences are the training data's mean change between
+        sizes on the same wearer (`sizer.training.export.size_means`)."""
         if not self.size_prior:
             raise ValueError("set_size_means: this SizerNet was built without size_prior")
         if tuple(means.shape) != tuple(self.size_means.shape):

@@ -19,7 +19,7 @@ from sizer.patterns.sizes import SIZE_TABLES, chart_size
 from sizer.sizes import CHART_STEPS, SIZES
 from sizer.training.checkpoint import load_checkpoint
 
-__all__ = ["export_weights", "size_means", "typical_fits"]
+__all__ = ["export_weights", "paired_size_means", "size_means", "typical_fits"]
 
 
 def export_weights(
@@ -125,15 +125,64 @@ def _mean_gaps(gaps: list[list[float]]) -> torch.Tensor:
     return torch.tensor([sum(g) / len(g) if g else float("nan") for g in gaps], dtype=torch.float32)
 
 
+def paired_size_means(wearers: list[dict[int, torch.Tensor]]) -> torch.Tensor:
+    """(4, m, 3) size means whose differences are the same wearer's mean
+    change between sizes: `A_s = C + P_s`, with `P_s` the running sum of
+    the mean change from each size to the next over the wearers who have
+    both (the difference of the two sizes' means where none has), and `C`
+    the count-weighted mean of `mean_s - P_s`. `wearers`: per garment
+    (wearer and outfit), size index -> rest offsets (m, 3).
+
+    Where sizes round each wearer's chart size (generator v2), the plain
+    mean of a large size is a garment on large bodies, no looser than the
+    mean of a small one; the same wearer's next size is. Where every
+    wearer has every size, the two agree. A size nobody has gets its
+    place in the running sum."""
+    worn = [sizes for sizes in wearers if sizes]
+    if not worn:
+        raise ValueError("paired_size_means: no garments")
+    shape = next(iter(worn[0].values())).shape
+    sums = torch.zeros(len(SIZES), *shape, dtype=torch.float64)
+    counts = torch.zeros(len(SIZES), dtype=torch.float64)
+    for sizes in worn:
+        for index, offsets in sizes.items():
+            sums[index] += offsets.double()
+            counts[index] += 1
+    means = sums / counts.clamp(min=1)[:, None, None]
+    running = torch.zeros_like(sums)
+    for index in range(len(SIZES) - 1):
+        changes = [
+            sizes[index + 1].double() - sizes[index].double()
+            for sizes in worn
+            if index in sizes and index + 1 in sizes
+        ]
+        if changes:
+            step = torch.stack(changes).mean(0)
+        elif counts[index] and counts[index + 1]:
+            step = means[index + 1] - means[index]
+        else:
+            step = torch.zeros(shape, dtype=torch.float64)
+        running[index + 1] = running[index] + step
+    anchor = (counts[:, None, None] * (means - running)).sum(0) / counts.sum()
+    return (anchor + running).float()
+
+
 def size_means(data: str | os.PathLike[str], garment_class: str, body: BodyModel) -> torch.Tensor:
-    """(4, m, 3) the training split's mean offsets of each size
-    (`typical_fits`), a size without samples taking the nearest size's (the
-    smaller one on a tie): SizerNet's `size_means`."""
-    typical = typical_fits(data, garment_class, body)
-    means, present = typical["mean_offsets"], ~torch.isnan(typical["mean_gap_mm"])
-    held = [index for index in range(len(SIZES)) if present[index]]
-
-    def nearest(index: int) -> int:
-        return min(held, key=lambda other: (abs(other - index), other))
-
-    return means[[nearest(index) for index in range(len(SIZES))]].clone()
+    """(4, m, 3) SizerNet's `size_means` from the training split of `data`:
+    `paired_size_means` of its garments' rest offsets, one wearer being a
+    subject in one outfit."""
+    tpl = template(garment_class, body)
+    samples = SizerDataset(data, split="train", garment_class=garment_class)
+    if not len(samples):
+        raise ValueError(f"{data}: no training samples of {garment_class!r}")
+    wearers: dict[tuple[str, tuple[str, ...]], dict[int, torch.Tensor]] = {}
+    for index in range(len(samples)):
+        item = samples[index]
+        garment = item["garments"][garment_class][None]
+        betas, pose, trans = item["betas"][None], item["pose"][None], item["trans"][None]
+        with torch.no_grad():
+            frame = garment_frame(body, tpl, betas, pose, trans, garment)
+            rest_offsets = frame.unpose(garment)[0]
+        key = (item["subject"], tuple(sorted(item["sizes"])))
+        wearers.setdefault(key, {})[SIZES.index(item["sizes"][garment_class])] = rest_offsets
+    return paired_size_means(list(wearers.values()))
