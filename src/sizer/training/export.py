@@ -5,7 +5,9 @@ statistics a SizerNet file carries for `recommend`."""
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -61,6 +63,25 @@ def export_weights(
     return target
 
 
+def _training_offsets(
+    data: str | os.PathLike[str], garment_class: str, body: BodyModel
+) -> Iterator[tuple[dict[str, Any], torch.Tensor]]:
+    """Each training sample of `garment_class` in `data` with its garment's
+    offsets `D` (m, 3) in the template's rest frame."""
+    tpl = template(garment_class, body)
+    samples = SizerDataset(data, split="train", garment_class=garment_class)
+    if not len(samples):
+        raise ValueError(f"{data}: no training samples of {garment_class!r}")
+    for index in range(len(samples)):
+        item = samples[index]
+        garment = item["garments"][garment_class][None]
+        with torch.no_grad():
+            frame = garment_frame(
+                body, tpl, item["betas"][None], item["pose"][None], item["trans"][None], garment
+            )
+            yield item, frame.unpose(garment)[0]
+
+
 def typical_fits(
     data: str | os.PathLike[str], garment_class: str, body: BodyModel
 ) -> dict[str, torch.Tensor]:
@@ -75,27 +96,19 @@ def typical_fits(
     chart's and one above (`CHART_STEPS`)."""
 
     tpl = template(garment_class, body)
-    samples = SizerDataset(data, split="train", garment_class=garment_class)
-    if not len(samples):
-        raise ValueError(f"{data}: no training samples of {garment_class!r}")
     charted = garment_class in SIZE_TABLES
     offsets = torch.zeros(len(SIZES), tpl.num_vertices, 3, dtype=torch.float64)
     gaps: list[list[float]] = [[] for _ in SIZES]
     chart_offsets = torch.zeros(len(CHART_STEPS), tpl.num_vertices, 3, dtype=torch.float64)
     chart_gaps: list[list[float]] = [[] for _ in CHART_STEPS]
     faces = body.faces.numpy()
-    for index in range(len(samples)):
-        item = samples[index]
+    for item, rest_offsets in _training_offsets(data, garment_class, body):
         size = SIZES.index(item["sizes"][garment_class])
-        betas, pose, trans = item["betas"][None], item["pose"][None], item["trans"][None]
-        garment = item["garments"][garment_class][None]
         with torch.no_grad():
-            frame = garment_frame(body, tpl, betas, pose, trans, garment)
-            rest_offsets = frame.unpose(garment)[0].double()
-            smooth = body(betas, pose, trans=trans)
+            smooth = body(item["betas"][None], item["pose"][None], trans=item["trans"][None])
         vertices = smooth.vertices[0].numpy()
-        gap = float(metrics.mean_gap(garment[0].numpy(), vertices, faces))
-        offsets[size] += rest_offsets
+        gap = float(metrics.mean_gap(item["garments"][garment_class].numpy(), vertices, faces))
+        offsets[size] += rest_offsets.double()
         gaps[size].append(gap)
         if charted:
             measured = measure(
@@ -171,18 +184,8 @@ def size_means(data: str | os.PathLike[str], garment_class: str, body: BodyModel
     """(4, m, 3) SizerNet's `size_means` from the training split of `data`:
     `paired_size_means` of its garments' rest offsets, one wearer being a
     subject in one outfit."""
-    tpl = template(garment_class, body)
-    samples = SizerDataset(data, split="train", garment_class=garment_class)
-    if not len(samples):
-        raise ValueError(f"{data}: no training samples of {garment_class!r}")
     wearers: dict[tuple[str, tuple[str, ...]], dict[int, torch.Tensor]] = {}
-    for index in range(len(samples)):
-        item = samples[index]
-        garment = item["garments"][garment_class][None]
-        betas, pose, trans = item["betas"][None], item["pose"][None], item["trans"][None]
-        with torch.no_grad():
-            frame = garment_frame(body, tpl, betas, pose, trans, garment)
-            rest_offsets = frame.unpose(garment)[0]
+    for item, rest_offsets in _training_offsets(data, garment_class, body):
         key = (item["subject"], tuple(sorted(item["sizes"])))
         wearers.setdefault(key, {})[SIZES.index(item["sizes"][garment_class])] = rest_offsets
     return paired_size_means(list(wearers.values()))
