@@ -3,6 +3,7 @@ small files written here."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -285,3 +286,57 @@ def test_scan_layout(tmp_path: Path) -> None:
     assert mesh.num_vertices == len(vertices)
     assert image is not None
     assert image.name.endswith(".png")
+
+
+def test_failed_drapes_are_left_out_where_they_spoil(tmp_path: Path) -> None:
+    """One subject in t-shirt and pants S..XL; the M t-shirt's drape and the
+    L pants' drape failed (p99 edge stretch over the threshold)."""
+    from sizer.data.quality import FAILED_STRETCH, drape_failed, spoiled
+
+    rng = np.random.default_rng(1)
+    failed = {("M", "t-shirt"), ("L", "pants")}
+    entries = []
+    for seed, size in enumerate(SIZES):
+        garments = {"t-shirt": size, "pants": size}
+        entry = SampleEntry(f"a_{size}", "a", garments, "train", f"samples/a_{size}.npz", seed)
+        arrays = fake_arrays(rng, garments)
+        stats = [
+            {
+                "garment_class": name,
+                "size": size,
+                "p99_stretch": 4.9 if (size, name) in failed else 1.2,
+                "max_stretch": 20.0 if (size, name) in failed else 1.8,
+                "mean_gap": 0.01,
+                "area": 1.0,
+                "fixed": 0,
+                "settled": True,
+            }
+            for name in garments
+        ]
+        arrays["stats"] = np.array(json.dumps(stats))
+        write_sample(tmp_path, entry, arrays)
+        entries.append(entry)
+    write_manifest(tmp_path, "test-body", {"version": "test", "seed": 0}, entries)
+
+    everything = SizerDataset(tmp_path)
+    assert [e.id for e in everything.entries] == ["a_S", "a_XL"]
+    assert everything.failed == {"a_M": ["t-shirt"], "a_L": ["pants"]}
+    assert len(SizerDataset(tmp_path, keep_failed=True)) == 4
+    # The registration of every item is made from all garments.
+    assert len(SizerDataset(tmp_path, garment_class="pants")) == 2
+    # The t-shirt lies on the pants: the L pants spoil the L t-shirt too.
+    assert len(SizePairs(tmp_path, "t-shirt")) == 2  # S <-> XL
+    # A failed t-shirt over them leaves the pants as they were.
+    pants = SizePairs(tmp_path, "pants")
+    assert len(pants) == 6  # S, M, XL
+    assert pants.failed == {"a_L": ["pants"]}
+    assert len(SizePairs(tmp_path, "pants", keep_failed=True)) == 12
+
+    assert drape_failed({"p99_stretch": float("nan")})
+    assert not drape_failed({"p99_stretch": FAILED_STRETCH})
+    assert spoiled("t-shirt", ["pants"])
+    assert not spoiled("pants", ["t-shirt"])
+    assert spoiled(None, ["t-shirt"])
+    assert not spoiled(None, [])
+    card = data.data_card(tmp_path)
+    assert card.failed_drapes == {"a_M": ["t-shirt"], "a_L": ["pants"]}

@@ -27,6 +27,7 @@ from sizer import metrics
 from sizer.baselines import LinearScaling, average_prediction, error_margin
 from sizer.body import BodyModel
 from sizer.data import SampleEntry, SizePairs, load_sample, read_manifest
+from sizer.data.quality import failed_drapes, spoiled
 from sizer.garments import GarmentTemplate, template
 from sizer.models import FCParser, ParserInput, ParserNet, SizerNet
 from sizer.models.body_parser import BODY
@@ -291,13 +292,17 @@ def resizing_table(
 
     "average" is the mean of the subject's sizes other than the target
     (the target itself would leak the answer); "linear scaling" is fitted
-    on the class's training pairs."""
+    on the class's training pairs. Samples with a failed drape of the class
+    (`sizer.data.quality.spoiled`) are no ground truth and are left out, as
+    in training."""
     root = Path(root)
     manifest = read_manifest(root)
+    failed = failed_drapes(root, manifest.samples)
     outfits: dict[tuple[str, str], list[SampleEntry]] = defaultdict(list)
     for entry in manifest.samples:
         for name in entry.garments:
-            outfits[(entry.subject, name)].append(entry)
+            if not spoiled(name, failed.get(entry.id, ())):
+                outfits[(entry.subject, name)].append(entry)
     wanted = classes or sorted({name for (_, name) in outfits})
     rows = []
     for name in wanted:

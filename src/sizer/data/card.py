@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from sizer.data.quality import FAILED_STRETCH, OVERSTRETCHED, drape_failed
 from sizer.data.store import load_sample, read_manifest, read_timings
 from sizer.sizes import SIZES
 
 __all__ = ["DataCard", "data_card"]
 
 STEPS = tuple(itertools.pairwise(SIZES))  # S→M, M→L, L→XL
-OVERSTRETCHED = 3.0  # an edge this many times its rest length: cloth caught on the body
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,9 @@ class DataCard:
         drape -> registered template (generator v2).
     overstretched: garments with an edge over `OVERSTRETCHED` times its
         rest length (cloth caught on the body).
+    failed_drapes: sample id -> classes whose drape failed
+        (`sizer.data.quality.drape_failed`; the torch datasets and the
+        tables leave them out).
     fits: class -> design fit (slim / regular / loose) -> garments
         (generator v2 with design variation; empty otherwise).
     cloths: cloth kind (knit / woven) -> garments (generator v2 with
@@ -81,6 +84,7 @@ class DataCard:
     fits: dict[str, dict[str, int]] = field(default_factory=dict)
     cloths: dict[str, int] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
+    failed_drapes: dict[str, list[str]] = field(default_factory=dict)
 
     def to_markdown(self) -> str:
         """The card as Markdown tables."""
@@ -122,6 +126,18 @@ class DataCard:
             f"median 99th percentile {self.p99_stretch:.2f}×.",
             f"- Garments with an edge over {OVERSTRETCHED:g}× its rest length: "
             f"{self.overstretched}.",
+            f"- Failed drapes (99th percentile edge stretch over {FAILED_STRETCH:g}×; left out "
+            f"of training and the tables): {sum(map(len, self.failed_drapes.values()))}"
+            + (
+                " ("
+                + "; ".join(
+                    f"{key}: {', '.join(classes)}"
+                    for key, classes in sorted(self.failed_drapes.items())
+                )
+                + ")."
+                if self.failed_drapes
+                else "."
+            ),
             f"- Garments that did not settle within the frame limit: {self.unsettled}.",
             f"- Generation time: {seconds} per sample (median, one worker process).",
         ]
@@ -199,6 +215,7 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
     cloths: dict[str, int] = defaultdict(int)
     max_stretch = 0.0
     p99_stretch: list[float] = []
+    failed_drapes: dict[str, list[str]] = defaultdict(list)
     # (subject, outfit without sizes, class) -> size -> garment vertices
     shapes: dict[tuple[str, tuple[str, ...], str], dict[str, np.ndarray]] = defaultdict(dict)
     fits: dict[str, dict[str, list[dict[str, float]]]] = defaultdict(lambda: defaultdict(list))
@@ -227,6 +244,8 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             garments += 1
             unsettled += not stats["settled"]
             overstretched += stats["max_stretch"] > OVERSTRETCHED
+            if drape_failed(stats):
+                failed_drapes[entry.id].append(name)
             if stats.get("cloth"):
                 design_fits[name][stats["design"]["fit"]] += 1
                 cloths[stats["cloth"]["kind"]] += 1
@@ -288,6 +307,7 @@ def data_card(root: str | os.PathLike[str]) -> DataCard:
             for name, values in registration.items()
         },
         overstretched=overstretched,
+        failed_drapes=dict(failed_drapes),
         fits={name: dict(by_fit) for name, by_fit in design_fits.items()},
         cloths=dict(cloths),
         failed=failed,

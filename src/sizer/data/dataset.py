@@ -11,6 +11,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from sizer.data.quality import failed_drapes, spoiled
 from sizer.data.store import SPLITS, Manifest, Sample, SampleEntry, load_sample, read_manifest
 from sizer.garments import GARMENT_CLASSES
 from sizer.sizes import size_index
@@ -57,6 +58,10 @@ class SizerDataset(Dataset[dict[str, Any]]):
         garment_class: keep samples wearing this class.
         size: keep samples whose `garment_class` garment (or, without a
             class, any garment) has this size.
+        keep_failed: keep samples with a failed drape
+            (`sizer.data.quality`); by default they are left out, since
+            every item carries the clothed registration, made from all of
+            the sample's garments. `failed` lists what was left out.
 
     Each item is a dict: `registration (V, 3)`, `body (V, 3)`, `betas (S,)`,
     `pose (J, 3)`, `trans (3,)` (float32 tensors), `garments` (class →
@@ -72,10 +77,11 @@ class SizerDataset(Dataset[dict[str, Any]]):
         split: str | None = None,
         garment_class: str | None = None,
         size: str | None = None,
+        keep_failed: bool = False,
     ) -> None:
         _check_filters(split, garment_class, size)
         self._samples = _Samples(root)
-        self.entries = [
+        entries = [
             entry
             for entry in self._samples.manifest.samples
             if (split is None or entry.split == split)
@@ -89,6 +95,11 @@ class SizerDataset(Dataset[dict[str, Any]]):
                 )
             )
         ]
+        # sample id -> classes whose drape failed
+        self.failed: dict[str, list[str]] = (
+            {} if keep_failed else failed_drapes(self._samples.root, entries)
+        )
+        self.entries = [entry for entry in entries if entry.id not in self.failed]
 
     @property
     def manifest(self) -> Manifest:
@@ -124,17 +135,39 @@ class SizePairs(Dataset[dict[str, Any]]):
     Each item: `garment_in`, `garment_out` (`(m_g, 3)`), `size_in`,
     `size_out` (indices into ("S", "M", "L", "XL")), `betas`, `pose`,
     `trans` (of the `size_in` sample), `subject`.
+
+    Samples whose `garment_class` drape failed (`sizer.data.quality`), or
+    that of a garment under it (draped first, it is what the class lies
+    on), are left out unless `keep_failed`; `failed` lists them.
     """
 
     def __init__(
-        self, root: str | os.PathLike[str], garment_class: str, split: str | None = None
+        self,
+        root: str | os.PathLike[str],
+        garment_class: str,
+        split: str | None = None,
+        keep_failed: bool = False,
     ) -> None:
         _check_filters(split, garment_class, None)
         self.garment_class = garment_class
         self._samples = _Samples(root)
+        entries = [
+            entry
+            for entry in self._samples.manifest.samples
+            if garment_class in entry.garments and (split is None or entry.split == split)
+        ]
+        self.failed: dict[str, list[str]] = (
+            {}
+            if keep_failed
+            else {
+                sample: classes
+                for sample, classes in failed_drapes(self._samples.root, entries).items()
+                if spoiled(garment_class, classes)
+            }
+        )
         by_subject: dict[str, list[SampleEntry]] = {}
-        for entry in self._samples.manifest.samples:
-            if garment_class in entry.garments and (split is None or entry.split == split):
+        for entry in entries:
+            if entry.id not in self.failed:
                 by_subject.setdefault(entry.subject, []).append(entry)
         self.pairs = [
             (first, second)
