@@ -50,7 +50,7 @@ from sizer.garments import GARMENT_CLASSES, spec
 from sizer.patterns.sizes import chart_size
 from sizer.sizes import SIZES
 
-__all__ = ["GENERATOR_VERSION", "PRESETS", "Preset", "plan", "synthesize"]
+__all__ = ["GENERATOR_VERSION", "PRESETS", "Preset", "arm_gap", "plan", "synthesize"]
 
 logger = logging.getLogger(__name__)
 
@@ -70,6 +70,14 @@ POSE_JITTER = 0.03  # rad, standard deviation
 # from the A-pose by up to 10°, legs apart or together by up to 3° each.
 ARM_RANGE = np.radians(10.0)
 STANCE_RANGE = np.radians(3.0)
+# ... and then raises both arms, in steps, until the middle of each upper
+# arm is this far from the torso: a top's start cannot pass between an arm
+# and a torso that (nearly) touch, and on heavy subjects its cloth came out
+# tangled round the arms (a 99th percentile edge stretch of 5x) or creased
+# across the chest; 10° more cleared both on the sewn trial's heaviest one.
+ARM_GAP = 0.035  # m
+ARM_STEP = np.radians(2.0)
+ARM_LIMIT = np.radians(20.0)  # the most an arm is raised for the gap
 # The coat's mid-thigh hem closes around each leg, so over a skirt (one tube
 # round both thighs) it would have to pass through the skirt between the legs.
 INCOMPATIBLE = {("coat", "skirt")}
@@ -162,6 +170,7 @@ def plan(preset: str, seed: int, body: Any) -> list[tuple[SampleEntry, Outfit]]:
         pose[jittered] = rng.normal(0.0, POSE_JITTER, (len(jittered), 3))
         if rules.version != "1":
             pose += _stance(body, stance_rng)
+            pose = _arms_clear(body, betas[index], pose)
         for upper in rules.upper:
             lowers = [c for c in rules.lower if (upper, c) not in INCOMPATIBLE]
             lower = lowers[int(rng.integers(len(lowers)))]
@@ -211,13 +220,67 @@ def _stance(body: Any, rng: np.random.Generator) -> np.ndarray:
     both legs spread by another, about the body's forward axis (-y)."""
     arms = rng.uniform(-ARM_RANGE, ARM_RANGE)
     legs = rng.uniform(-STANCE_RANGE, STANCE_RANGE)
-    pose = np.zeros((body.num_joints, 3))
+    pose = _raise_arms(body, np.zeros((body.num_joints, 3)), arms)
     for side, sign in (("left", 1.0), ("right", -1.0)):
-        # About y, a negative angle turns the left arm up and the left leg
-        # out (mirrored on the right): `arms` > 0 raises both, `legs` > 0
-        # spreads both.
-        pose[body.joint_names.index(f"{side}_shoulder"), 1] -= sign * arms
+        # As for the arms: `legs` > 0 spreads both.
         pose[body.joint_names.index(f"{side}_hip"), 1] -= sign * legs
+    return pose
+
+
+def _raise_arms(body: Any, pose: np.ndarray, angle: float) -> np.ndarray:
+    """`pose` (J, 3) with both arms raised by `angle` (rad) about the body's
+    forward axis (-y)."""
+    raised = pose.copy()
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        # About y, a negative angle turns the left arm up (and the left leg
+        # out), mirrored on the right.
+        raised[body.joint_names.index(f"{side}_shoulder"), 1] -= sign * angle
+    return raised
+
+
+def arm_gap(body: Any, betas: np.ndarray, pose: np.ndarray) -> float:
+    """The smaller over both arms of the distance (m) from the middle of the
+    upper arm (40-60 % of the way from shoulder to elbow) to the torso and
+    hips of the posed body."""
+    import torch
+
+    from sizer.body import REGIONS
+    from sizer.geometry import MeshBVH
+
+    with torch.no_grad():
+        out = body(
+            torch.tensor(betas[None], dtype=body.template.dtype),
+            torch.tensor(pose[None], dtype=body.template.dtype),
+        )
+    vertices = out.vertices[0].double().cpu().numpy()
+    joints = out.joints[0].double().cpu().numpy()
+    labels = body.region_labels.cpu().numpy()
+    faces = body.faces.cpu().numpy()
+    trunk = np.isin(labels, [REGIONS.index("torso"), REGIONS.index("hips")])
+    bvh = MeshBVH(vertices, faces[trunk[faces].all(axis=1)])
+    arm = vertices[labels == REGIONS.index("upper_arm")]
+    gap = np.inf
+    for side, other in (("left", "right"), ("right", "left")):
+        shoulder = joints[body.joint_names.index(f"{side}_shoulder")]
+        elbow = joints[body.joint_names.index(f"{side}_elbow")]
+        bone = elbow - shoulder
+        along = (arm - shoulder) @ bone / (bone @ bone)
+        # This arm's vertices: nearer its own shoulder than the other.
+        far_side = joints[body.joint_names.index(f"{other}_shoulder")]
+        this_side = np.linalg.norm(arm - shoulder, axis=1) < np.linalg.norm(arm - far_side, axis=1)
+        middle = arm[this_side & (along >= 0.4) & (along < 0.6)]
+        if len(middle):
+            gap = min(gap, float(bvh.closest_points(middle).distances.min()))
+    return gap
+
+
+def _arms_clear(body: Any, betas: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """`pose` with both arms raised by `ARM_STEP`s until `arm_gap` reaches
+    `ARM_GAP` (by `ARM_LIMIT` at most); unchanged where it already does."""
+    raised = 0.0
+    while arm_gap(body, betas, pose) < ARM_GAP and raised < ARM_LIMIT - 1e-9:
+        pose = _raise_arms(body, pose, ARM_STEP)
+        raised += ARM_STEP
     return pose
 
 
