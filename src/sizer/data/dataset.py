@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,18 @@ from sizer.garments import GARMENT_CLASSES
 from sizer.sizes import size_index
 
 __all__ = ["SizePairs", "SizerDataset"]
+
+logger = logging.getLogger(__name__)
+
+
+def _log_failed(root: Path, failed: dict[str, list[str]]) -> None:
+    if failed:
+        logger.info(
+            "%s: left out %d samples with a failed drape (%s)",
+            root,
+            len(failed),
+            ", ".join(sorted(failed)),
+        )
 
 
 def _check_filters(split: str | None, garment_class: str | None, size: str | None) -> None:
@@ -99,6 +112,7 @@ class SizerDataset(Dataset[dict[str, Any]]):
         self.failed: dict[str, list[str]] = (
             {} if keep_failed else failed_drapes(self._samples.root, entries)
         )
+        _log_failed(self._samples.root, self.failed)
         self.entries = [entry for entry in entries if entry.id not in self.failed]
 
     @property
@@ -165,6 +179,7 @@ class SizePairs(Dataset[dict[str, Any]]):
                 if spoiled(garment_class, classes)
             }
         )
+        _log_failed(self._samples.root, self.failed)
         by_subject: dict[str, list[SampleEntry]] = {}
         for entry in entries:
             if entry.id not in self.failed:

@@ -75,7 +75,7 @@ STANCE_RANGE = np.radians(3.0)
 # and a torso that (nearly) touch, and on heavy subjects its cloth came out
 # tangled round the arms (a 99th percentile edge stretch of 5x) or creased
 # across the chest; 10° more cleared both on the sewn trial's heaviest one.
-ARM_GAP = 0.035  # m
+ARM_GAP = 0.045  # m
 ARM_STEP = np.radians(2.0)
 ARM_LIMIT = np.radians(20.0)  # the most an arm is raised for the gap
 # The coat's mid-thigh hem closes around each leg, so over a skirt (one tube
