@@ -27,6 +27,7 @@ from sizer.data import (
     read_sample,
     synthesize,
 )
+from sizer.data.quality import OVERSTRETCHED
 from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors, scan_like
 from sizer.geometry import MeshBVH
 from sizer.sizes import SIZES
@@ -61,10 +62,10 @@ def test_tiny_preset_plan_and_splits(tiny: Path) -> None:
     assert len(SizePairs(tiny, "t-shirt")) == 18
 
 
-# Cloth caught between a lowered arm and the torso (docs/dataset.md: a
-# known limit of generator v2's start) stretches edges past this; such a
-# garment says nothing of how sizes grade, and the tests count them apart.
-CAUGHT = 3.0
+# Cloth caught on the body (docs/dataset.md: a known limit of generator
+# v2's start on heavy bodies) stretches edges past this; such a garment
+# says nothing of how sizes grade, and the tests count them apart.
+CAUGHT = OVERSTRETCHED
 
 
 def test_area_and_gap_grow_with_size(tiny: Path) -> None:
@@ -90,11 +91,14 @@ def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
                 caught.append(garment)
             else:  # generator v1 had edges at 6x in most garments
                 assert garment["max_stretch"] < 2.9, garment  # 2.79 measured
-    # Three of the 18 here, all on the heaviest subject (its M and L tees and
-    # M pants, one size below its chart size or at it): a limit of the
-    # generator's start on heavy bodies (docs/dataset.md). More would be a
-    # regression.
-    assert len(caught) <= 3, [(g["garment_class"], g["size"], g["max_stretch"]) for g in caught]
+    # Two of the 18 here, both the heaviest subject's pants (M and XL, at 4.1x
+    # and 3.2x): a limit of the generator's start on heavy bodies
+    # (docs/dataset.md). Its tees were caught too (21x and 32x) until the
+    # plan raised its arms clear of the torso; a caught tee, or more caught
+    # garments, would be a regression.
+    found = [(g["garment_class"], g["size"], g["max_stretch"]) for g in caught]
+    assert len(caught) <= 2, found
+    assert all(garments.spec(g["garment_class"]).layer == "lower" for g in caught), found
 
 
 def test_registration_lies_on_the_outer_surface(
