@@ -42,6 +42,7 @@ def test_plan_raises_arms_only_until_they_clear_the_torso(
     raised_count = 0
     for (_, raised), (_, stance) in zip(raised_plan, stance_plan, strict=True):
         assert np.array_equal(raised.betas, stance.betas)
+        assert raised.variation_seed == stance.variation_seed is not None
         angle = _shoulder_raise(model, raised.pose, stance.pose)
         steps = angle / ARM_STEP
         assert steps == pytest.approx(round(steps), abs=1e-9)

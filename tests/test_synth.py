@@ -319,16 +319,27 @@ def test_a_killed_generator_leaves_no_worker_and_no_semaphore(tmp_path: Path) ->
     assert not any(_alive(pid) for pid in workers), "the worker outlived its generator"
 
 
-def test_grading_and_plans() -> None:
+@pytest.fixture(scope="module")
+def full_plan() -> list[tuple[SampleEntry, Outfit]]:
+    """The `full` preset's plan (about a minute: it measures and poses 100
+    subjects), made once for the tests that read it."""
+    return plan("full", 0, body.load("default"))
+
+
+def test_grading_and_plans(full_plan: list[tuple[SampleEntry, Outfit]]) -> None:
     girth, length = scale_factors("t-shirt", "M", girth=1.0, length=0.7)
     assert girth == pytest.approx(1.08)
     assert length == 1.0
     small, large = (scale_factors("t-shirt", s, 1.0, 0.7) for s in ("S", "XL"))
     assert small[0] < girth < large[0]
     model = body.load("default")
-    first = [entry for entry, _ in plan("full", 0, model)]
-    again = [entry for entry, _ in plan("full", 0, model)]
-    assert first == again
+    # A plan is a function of preset and seed only: no state carries over
+    # from one plan to the next (tests/test_plan.py plans twice with variation).
+    first_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
+    again_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
+    assert [e for e, _ in first_tiny] == [e for e, _ in again_tiny]
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(first_tiny, again_tiny, strict=True))
+    first = [entry for entry, _ in full_plan]
     assert len({e.subject for e in first}) == PRESETS["full"].subjects
     assert 1500 < len(first) < 2200
     assert {name for e in first for name in e.garments} == set(garments.GARMENT_CLASSES)
@@ -495,9 +506,11 @@ def test_sewn_garments_have_ease_folds_and_grade_by_size(tiny: Path) -> None:
             assert gaps == sorted(gaps), (subject, name)
 
 
-def test_full_plan_draws_one_design_per_outfit() -> None:
+def test_full_plan_draws_one_design_per_outfit(
+    full_plan: list[tuple[SampleEntry, Outfit]],
+) -> None:
     model = body.load()
-    full = plan("full", 0, model)
+    full = full_plan
     by_outfit: dict[tuple[str, str], set] = defaultdict(set)
     for entry, outfit in full:
         upper = next(n for n in entry.garments if garments.spec(n).layer == "upper")
