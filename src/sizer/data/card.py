@@ -118,6 +118,9 @@ class DataCard:
         seconds = (
             f"{self.seconds_per_sample:.1f} s" if self.seconds_per_sample is not None else "unknown"
         )
+        failed = "; ".join(
+            f"{key}: {', '.join(classes)}" for key, classes in sorted(self.failed_drapes.items())
+        )
         lines += [
             "",
             f"- Garment vertices inside the body after draping: {100 * self.penetration:.3f} % "
@@ -128,16 +131,7 @@ class DataCard:
             f"{self.overstretched}.",
             f"- Failed drapes (99th percentile edge stretch over {FAILED_STRETCH:g}×; left out "
             f"of training and the tables): {sum(map(len, self.failed_drapes.values()))}"
-            + (
-                " ("
-                + "; ".join(
-                    f"{key}: {', '.join(classes)}"
-                    for key, classes in sorted(self.failed_drapes.items())
-                )
-                + ")."
-                if self.failed_drapes
-                else "."
-            ),
+            + (f" ({failed})." if failed else "."),
             f"- Garments that did not settle within the frame limit: {self.unsettled}.",
             f"- Generation time: {seconds} per sample (median, one worker process).",
         ]

@@ -18,12 +18,11 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sizer.data.store import UNREADABLE, SampleEntry
+from sizer.data.store import SampleEntry, read_sample
 from sizer.garments import spec
 
 __all__ = ["FAILED_STRETCH", "OVERSTRETCHED", "drape_failed", "failed_drapes", "spoiled"]
@@ -47,23 +46,20 @@ def failed_drapes(
     root: str | os.PathLike[str], entries: Iterable[SampleEntry]
 ) -> dict[str, list[str]]:
     """Sample id -> the classes of its garments whose drape failed, for
-    those of the dataset's samples `entries` that have any. Samples without `stats` (not
-    made by our generator) have nothing to judge by and count as usable.
-    Only each file's `stats` member is read."""
+    those of the dataset's samples `entries` that have any. Samples without
+    `stats` (not made by our generator) have nothing to judge by and count
+    as usable. Only each file's `stats` member is read (no checksum: the
+    datasets check each file when its item is first read).
+
+    Raises:
+        ValueError: a sample file is missing or unreadable (`read_sample`).
+    """
     failed: dict[str, list[str]] = {}
     for entry in entries:
-        path = Path(root) / entry.file
-        try:
-            with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
-                if "stats" not in archive:
-                    continue
-                stats = json.loads(str(archive["stats"]))
-        except FileNotFoundError:
-            raise ValueError(f"{path}: sample file missing (listed in the manifest)") from None
-        except UNREADABLE as error:
-            raise ValueError(
-                f"{path}: unreadable sample file ({type(error).__name__}: {error})"
-            ) from None
+        arrays = read_sample(root, entry, verify=False, keys=("stats",))
+        if "stats" not in arrays:
+            continue
+        stats = json.loads(str(arrays["stats"]))
         classes = [garment["garment_class"] for garment in stats if drape_failed(garment)]
         if classes:
             failed[entry.id] = classes

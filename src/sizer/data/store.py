@@ -214,9 +214,13 @@ def load_sample(root: str | os.PathLike[str], entry: SampleEntry, verify: bool =
 
 
 def read_sample(
-    root: str | os.PathLike[str], entry: SampleEntry, verify: bool = True
+    root: str | os.PathLike[str],
+    entry: SampleEntry,
+    verify: bool = True,
+    keys: tuple[str, ...] | None = None,
 ) -> dict[str, NDArray[Any]]:
-    """The arrays of one sample, read whole from its `.npz` (`open_sample`).
+    """The arrays of one sample, read whole from its `.npz` (`open_sample`);
+    with `keys`, only those of them the file has.
 
     Raises:
         ValueError: the file is missing, truncated or does not match its
@@ -227,20 +231,24 @@ def read_sample(
         raise ValueError(f"{path}: sample file missing (listed in the manifest)")
     if verify and entry.sha256 and sha256(path) != entry.sha256:
         raise ValueError(f"{path}: checksum mismatch (corrupt or truncated sample file)")
-    return open_sample(path)
+    return open_sample(path, keys)
 
 
 # What reading a damaged .npz raises: a torn zip, a bad CRC, a torn member.
 UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
 
 
-def open_sample(path: str | os.PathLike[str]) -> dict[str, NDArray[Any]]:
-    """Every array of a sample file, read now (ValueError naming the file
-    when it is truncated or damaged)."""
+def open_sample(
+    path: str | os.PathLike[str], keys: tuple[str, ...] | None = None
+) -> dict[str, NDArray[Any]]:
+    """Every array of a sample file (or those of `keys` it has), read now
+    (ValueError naming the file when it is truncated or damaged)."""
     try:
         # Our own handle: np.load leaves its file open when the zip is torn.
         with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as archive:
-            return dict(archive.items())
+            if keys is None:
+                return dict(archive.items())
+            return {key: archive[key] for key in keys if key in archive}
     except UNREADABLE as error:
         raise ValueError(
             f"{path}: unreadable sample file ({type(error).__name__}: {error})"
