@@ -1,15 +1,20 @@
-"""Generator v2's plan raises the arms of subjects whose arms lie close to
-the torso, and nothing else: the rule draws no random numbers, so every
-other subject, size, seed and split of the plan stays as it was."""
+"""The generator's plans: deterministic, the `full` preset's shape (classes,
+splits, one design per outfit), and generator v2's arm rule, which raises
+the arms of subjects whose arms lie close to the torso and nothing else:
+it draws no random numbers, so every other subject, size, seed and split
+of the plan stays as it was."""
 
 from __future__ import annotations
+
+from collections import defaultdict
 
 import numpy as np
 import pytest
 import torch
 
-from sizer import body
-from sizer.data.synth import generate
+from sizer import body, garments
+from sizer.data import SampleEntry
+from sizer.data.synth import PRESETS, Outfit, generate, scale_factors
 from sizer.data.synth.generate import ARM_GAP, ARM_LIMIT, ARM_STEP, Preset, arm_gap, plan
 
 PRESET = Preset("arms", 16, ("t-shirt",), ("pants",), (2,), 0.25, 0.0, variation=True)
@@ -94,3 +99,46 @@ def test_arm_gap_is_the_distance_from_the_middle_of_the_upper_arm_to_the_trunk()
     longest = float(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max())
     assert nearest - longest <= gap <= nearest + 1e-9
     assert gap > 0.01  # the default pose's arms are clear of the torso
+
+
+@pytest.fixture(scope="module")
+def full_plan() -> list[tuple[SampleEntry, Outfit]]:
+    """The `full` preset's plan (about a minute: it measures and poses 100
+    subjects), made once for the tests that read it."""
+    return plan("full", 0, body.load("default"))
+
+
+def test_grading_and_plans(full_plan: list[tuple[SampleEntry, Outfit]]) -> None:
+    girth, length = scale_factors("t-shirt", "M", girth=1.0, length=0.7)
+    assert girth == pytest.approx(1.08)
+    assert length == 1.0
+    small, large = (scale_factors("t-shirt", s, 1.0, 0.7) for s in ("S", "XL"))
+    assert small[0] < girth < large[0]
+    model = body.load("default")
+    # A plan is a function of preset and seed only: no state carries over
+    # from one plan to the next (the arm test plans twice with variation).
+    first_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
+    again_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
+    assert [e for e, _ in first_tiny] == [e for e, _ in again_tiny]
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(first_tiny, again_tiny, strict=True))
+    first = [entry for entry, _ in full_plan]
+    assert len({e.subject for e in first}) == PRESETS["full"].subjects
+    assert 1500 < len(first) < 2200
+    assert {name for e in first for name in e.garments} == set(garments.GARMENT_CLASSES)
+    assert not [e.id for e in first if {"coat", "skirt"} <= set(e.garments)]
+    # About a fifth held out, as the paper's 40 scans per class.
+    assert 0.15 < sum(e.split == "test" for e in first) / len(first) < 0.25
+
+
+def test_full_plan_draws_one_design_per_outfit(
+    full_plan: list[tuple[SampleEntry, Outfit]],
+) -> None:
+    model = body.load()
+    full = full_plan
+    by_outfit: dict[tuple[str, str], set[int | None]] = defaultdict(set)
+    for entry, outfit in full:
+        upper = next(n for n in entry.garments if garments.spec(n).layer == "upper")
+        by_outfit[(entry.subject, upper)].add(outfit.variation_seed)
+    assert all(len(seeds) == 1 and None not in seeds for seeds in by_outfit.values())
+    assert len({next(iter(seeds)) for seeds in by_outfit.values()}) == len(by_outfit)
+    assert all(outfit.variation_seed is None for _, outfit in plan("tiny", 0, model))

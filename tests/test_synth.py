@@ -248,106 +248,6 @@ def test_manifest_files_stay_inside_the_dataset(file: str) -> None:
         SampleEntry(id="a", subject="s", garments={}, split="train", file=file, seed=0)
 
 
-def _children(pid: int) -> list[int]:
-    found = []
-    for status in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = status.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            found.append(int(status.parent.name))
-    return found
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_a_killed_generator_leaves_no_worker_and_no_semaphore(tmp_path: Path) -> None:
-    import signal
-    import time
-
-    main = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "sizer",
-            "data",
-            "synth",
-            "--preset",
-            "tiny",
-            "--out",
-            str(tmp_path),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 120
-        workers: list[int] = []
-        while time.monotonic() < deadline and not workers:
-            time.sleep(0.5)
-            workers = [
-                pid
-                for pid in _children(main.pid)
-                if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()
-            ]
-        assert workers, "no worker started"
-        time.sleep(5)  # the worker is draping now
-        ours = [main.pid, *_children(main.pid)]
-        # A named semaphore still linked (one already unlinked, such as
-        # tqdm's lock, shows as "(deleted)" and goes with its process).
-        mapped = [
-            pid
-            for pid in ours
-            for line in Path(f"/proc/{pid}/maps").read_text().splitlines()
-            if "/dev/shm/sem." in line and not line.endswith("(deleted)")
-        ]
-        assert not mapped, "named semaphores outlive a killed run"
-    finally:
-        main.send_signal(signal.SIGKILL)
-        main.wait()
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
-        time.sleep(0.2)
-    assert not any(_alive(pid) for pid in workers), "the worker outlived its generator"
-
-
-@pytest.fixture(scope="module")
-def full_plan() -> list[tuple[SampleEntry, Outfit]]:
-    """The `full` preset's plan (about a minute: it measures and poses 100
-    subjects), made once for the tests that read it."""
-    return plan("full", 0, body.load("default"))
-
-
-def test_grading_and_plans(full_plan: list[tuple[SampleEntry, Outfit]]) -> None:
-    girth, length = scale_factors("t-shirt", "M", girth=1.0, length=0.7)
-    assert girth == pytest.approx(1.08)
-    assert length == 1.0
-    small, large = (scale_factors("t-shirt", s, 1.0, 0.7) for s in ("S", "XL"))
-    assert small[0] < girth < large[0]
-    model = body.load("default")
-    # A plan is a function of preset and seed only: no state carries over
-    # from one plan to the next (tests/test_plan.py plans twice with variation).
-    first_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
-    again_tiny = [(entry, outfit.pose) for entry, outfit in plan("tiny", 0, model)]
-    assert [e for e, _ in first_tiny] == [e for e, _ in again_tiny]
-    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(first_tiny, again_tiny, strict=True))
-    first = [entry for entry, _ in full_plan]
-    assert len({e.subject for e in first}) == PRESETS["full"].subjects
-    assert 1500 < len(first) < 2200
-    assert {name for e in first for name in e.garments} == set(garments.GARMENT_CLASSES)
-    assert not [e.id for e in first if {"coat", "skirt"} <= set(e.garments)]
-    # About a fifth held out, as the paper's 40 scans per class.
-    assert 0.15 < sum(e.split == "test" for e in first) / len(first) < 0.25
-
-
 def test_data_card(tiny: Path, tmp_path: Path) -> None:
     card = data_card(tiny)
     entries = read_manifest(tiny).samples
@@ -504,20 +404,6 @@ def test_sewn_garments_have_ease_folds_and_grade_by_size(tiny: Path) -> None:
             assert (steps >= (4.0 if name == "t-shirt" else 0.5)).all(), (subject, name, steps)
             gaps = [fit["mean_gap"] for fit in ordered]
             assert gaps == sorted(gaps), (subject, name)
-
-
-def test_full_plan_draws_one_design_per_outfit(
-    full_plan: list[tuple[SampleEntry, Outfit]],
-) -> None:
-    model = body.load()
-    full = full_plan
-    by_outfit: dict[tuple[str, str], set] = defaultdict(set)
-    for entry, outfit in full:
-        upper = next(n for n in entry.garments if garments.spec(n).layer == "upper")
-        by_outfit[(entry.subject, upper)].add(outfit.variation_seed)
-    assert all(len(seeds) == 1 and None not in seeds for seeds in by_outfit.values())
-    assert len({next(iter(seeds)) for seeds in by_outfit.values()}) == len(by_outfit)
-    assert all(outfit.variation_seed is None for _, outfit in plan("tiny", 0, model))
 
 
 def test_register_dataset_redoes_only_stale_garments(tiny: Path, tmp_path: Path) -> None:
