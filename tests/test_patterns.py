@@ -8,13 +8,14 @@ from collections import Counter
 
 import numpy as np
 import pytest
+import torch
 from numpy.typing import NDArray
 
 from sizer import body
 from sizer.patterns import Edge, Panel, Pattern, Seam, sew, triangulate_panel
 from sizer.patterns.placement import BodyPlacement, place
 from sizer.patterns.programs import PROGRAMS, pattern
-from sizer.patterns.sizes import SIZE_TABLES
+from sizer.patterns.sizes import SIZE_TABLES, garment_measurements
 from sizer.sizes import SIZES
 
 
@@ -173,6 +174,40 @@ def test_placement_starts_seams_close_and_wraps_the_body() -> None:
             closest[faces] = stacked[pick, np.arange(faces.sum())]
         outward = np.einsum("fc,fc->f", normals, centroid - closest) > 0
         assert outward.mean() > 0.95, (garment_class, outward.mean())  # a flipped panel: < 0.1
+
+
+# The shape of the `full` preset's subject s002: its ears reach out as far
+# as the middle of a vest's shoulder seam.
+WIDE_HEAD_BETAS = [
+    -1.26, 1.51, 1.35, 0.78, 0.26, -0.31, 1.46, 1.96, 1.8, 1.32,
+    0.36, -1.21, -0.0, 0.66, -1.29, 0.4, 0.43, 0.7, -1.18, -0.66,
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("betas", [None, WIDE_HEAD_BETAS], ids=["default", "wide-head"])
+def test_tops_start_with_their_armholes_below_the_shoulders(betas: list[float] | None) -> None:
+    model = body.load("default")
+    out = model() if betas is None else model(betas=torch.tensor([betas]))
+    placement = BodyPlacement.of(
+        out.vertices[0].numpy(),
+        model.faces.numpy(),
+        out.joints[0].numpy(),
+        model.joint_names,
+        model.region_labels.numpy(),
+    )
+    shoulder = placement.joints["left_shoulder"] @ placement.up
+    tops = [name for name in PROGRAMS if "armhole_depth" in garment_measurements(name, "M")]
+    for garment_class, size in itertools.product(tops, SIZES):
+        p = pattern(garment_class, size)
+        m = p.meta
+        front = place(p, placement)["front"]
+        underarm = front(np.array([[m["chest"] / 4, m["length"] - m["armhole_depth"]]]))[0]
+        middle = ((m["neck_width"] + m["shoulder"]) / 4, m["length"] - m["shoulder_drop"] / 2)
+        seam = front(np.array([middle]))[0]
+        # The armhole's bottom under the shoulder joint, the shoulder seam
+        # on the shoulder (CLEARANCE above it), not up by the head.
+        assert -0.13 < underarm @ placement.up - shoulder < -0.03, (garment_class, size)
+        assert 0.05 < seam @ placement.up - shoulder < 0.13, (garment_class, size)
 
 
 def test_designs_change_the_size_table_as_documented() -> None:

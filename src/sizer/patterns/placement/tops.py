@@ -27,6 +27,9 @@ LONG_SLEEVE = 0.35  # m: sleeves longer than this follow the forearm past the el
 SHOULDER_FOLD = 0.04  # m: radius of a top's fold over the shoulders
 CLEARANCE = 0.015  # m: how far above the shoulders a top's seams start
 ARM_CLEARANCE = 0.012  # m: a top's mould stays this far inside of the arms
+# Where the top of the shoulder under a top's seam is looked for: not on
+# the head.
+SHOULDER_REGIONS = ("torso", "neck", "upper_arm")
 
 
 def place_top(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
@@ -42,9 +45,13 @@ def place_top(pattern: Pattern, body: BodyPlacement) -> dict[str, Placement]:
     seam_y = m["length"] - 0.5 * m["shoulder_drop"]
     seam_lateral, seam_depth = ellipse.point(np.array([seam_x]), np.array([chest]))
     # Where the body's shoulder is under the middle of the shoulder seam.
+    # A narrow top's seam (a vest's) is as far out as the ears: found on
+    # the head, the vest started 27 cm above the shoulders, its armholes
+    # above them and its sides over the arms.
     lateral = (body.vertices - centre) @ right
     near = np.abs(np.abs(lateral) - seam_lateral[0]) < 0.015
     near &= np.abs((body.vertices - centre) @ forward) < 0.08
+    near &= np.isin(body.region_labels, [REGIONS.index(name) for name in SHOULDER_REGIONS])
     shoulder_top = float((body.vertices[near] @ up).max()) if near.any() else lm.chest + 0.15
     top = shoulder_top + CLEARANCE
     hinge_y = seam_y - np.pi / 2 * SHOULDER_FOLD - (float(seam_depth[0]) - SHOULDER_FOLD)
