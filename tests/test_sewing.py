@@ -7,7 +7,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sizer.data.synth.sewing import Guide, SimulationFailedError, _guide, _Watch, push_out
+from sizer.data.synth.sewing import (
+    Guide,
+    SimulationFailedError,
+    _guide,
+    _Watch,
+    push_out,
+    step_out,
+)
 from sizer.data.synth.sewn import covered_by, register_to_template
 from sizer.geometry import signed_distances, uv_sphere, vertex_normals
 
@@ -30,6 +37,26 @@ def test_push_out_clears_the_body_along_the_garment_normals() -> None:
     untouched, count = push_out(far, cloth_faces, body_vertices, body_faces, 0.008, reach=0.03)
     assert count == 0
     np.testing.assert_array_equal(untouched, far)
+
+
+def test_step_out_moves_what_is_inside_to_the_nearest_surface() -> None:
+    radius = 0.1
+    body_vertices, body_faces = uv_sphere(48, 64, radius)
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(200, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    # Half of the points 0.5-3 cm inside the sphere, half outside it.
+    depth = np.where(np.arange(200) < 100, rng.uniform(0.005, 0.03, 200), -0.01)
+    points = directions * (radius - depth)[:, None]
+    moved, behind = step_out(points, body_vertices, body_faces, 0.004)
+    np.testing.assert_array_equal(behind, depth > 0)
+    np.testing.assert_array_equal(moved[~behind], points[~behind])
+    # Naive reference: a sphere's nearest point lies along the radius.
+    reference = directions[behind] * (radius + 0.004)
+    np.testing.assert_allclose(moved[behind], reference, atol=1.5e-3)  # the facets' sag
+    travelled = np.linalg.norm(moved - points, axis=1)
+    assert (travelled[behind] <= depth[behind] + 0.004 + 1.5e-3).all()
+    assert signed_distances(body_vertices, body_faces, moved).min() > 0
 
 
 def test_register_to_template_lands_on_the_drape() -> None:

@@ -45,6 +45,7 @@ __all__ = [
     "SimulationFailedError",
     "push_out",
     "simulate_sewing",
+    "step_out",
 ]
 
 logger = logging.getLogger(__name__)
@@ -176,6 +177,39 @@ def push_out(
         touched |= near
         moved[near] += need[near, None] * normals[near]
     return moved, int(touched.sum())
+
+
+def step_out(
+    vertices: NDArray[np.floating[Any]],
+    surface_vertices: NDArray[np.floating[Any]],
+    surface_faces: NDArray[np.integer[Any]],
+    clearance: float,
+    rounds: int = 4,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Vertices behind a closed surface (the body) moved to their nearest
+    point on it and `clearance` beyond, a few rounds (a vertex stepped out
+    of one limb can land in another); the rest stay put. A vertex moves
+    at most its depth plus `clearance`, so no edge grows by more than
+    twice that: for a handful of vertices a drape left in the body.
+    (`push_out` moves along the garment's normals, which keeps a whole
+    start shape's triangles from collapsing, but a vertex whose normal
+    runs along a limb travels down it: 13 vertices 1-2.6 cm inside a
+    vest's armhole moved up to 20 cm, and their edges to 13x their rest
+    length.)
+
+    Returns the moved vertices and which were behind the surface."""
+    bvh = MeshBVH(surface_vertices, surface_faces)
+    moved = np.array(vertices, dtype=np.float64)
+    behind = bvh.signed_distances(moved) < 0
+    for _ in range(rounds):
+        inside = np.flatnonzero(bvh.signed_distances(moved) < 0)
+        if len(inside) == 0:
+            break
+        nearest = bvh.closest_points(moved[inside]).points.astype(np.float64)
+        outward = nearest - moved[inside]
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+        moved[inside] = nearest + clearance * outward
+    return moved, behind
 
 
 def _positions(scene: Any) -> NDArray[np.float32]:

@@ -5,10 +5,9 @@ templates (SMPL+G) and turned into the arrays of the dataset format.
 Per garment, lower first: the pattern of its size (`sizer.patterns`),
 placed round the body and sewn into one mesh, pushed clear of whatever it
 will lie on (the body, and the lower garment for the upper one), closed
-and settled (`sizer.data.synth.sewing`); vertices still inside the body
-are pushed out along the garment's own normals (not onto the body's
-nearest point, which for a deep vertex can lie across a limb and made
-long edges in generator v1). The draped mesh is kept (`raw/<class>/...`)
+and settled (`sizer.data.synth.sewing`); the few vertices still inside
+the body step out to its nearest point (`step_out`: each moves no more
+than its depth). The draped mesh is kept (`raw/<class>/...`)
 and registered into the class template (`garment/<class>`), so networks
 keep fixed connectivity.
 """
@@ -28,7 +27,14 @@ from sizer.body import REGIONS, BodyModel
 from sizer.data.synth.fabric import draw_cloth, with_cloth
 from sizer.data.synth.outfit import Outfit, personal_details, subject
 from sizer.data.synth.scan import scan_like
-from sizer.data.synth.sewing import SEWING, Guide, SewingSettings, push_out, simulate_sewing
+from sizer.data.synth.sewing import (
+    SEWING,
+    Guide,
+    SewingSettings,
+    push_out,
+    simulate_sewing,
+    step_out,
+)
 from sizer.fit import garment_fit
 from sizer.garments import GARMENT_CLASSES, GarmentTemplate, garment_vertices, template
 from sizer.garments.template import template_fingerprint
@@ -227,21 +233,15 @@ def covered_by(
 
 def _repair(
     vertices: NDArray[np.float64],
-    faces: NDArray[np.int64],
     body_vertices: NDArray[np.float32],
     body_faces: NDArray[np.int32],
     radius: float,
 ) -> tuple[NDArray[np.float64], float, int]:
-    """Vertices inside the body pushed out along the garment's normals;
-    returns them, the share that was inside and how many moved."""
-    inside = MeshBVH(body_vertices, body_faces).signed_distances(vertices) < 0
-    if not inside.any():
-        return vertices, 0.0, 0
-    repaired, _ = push_out(vertices, faces, body_vertices, body_faces, radius)
-    # Only the vertices that were inside move; the rest stay as draped.
-    result = vertices.copy()
-    result[inside] = repaired[inside]
-    return result, float(inside.mean()), int(inside.sum())
+    """Vertices the drape left inside the body stepped out to its surface
+    (`step_out`); returns them, the share that was inside and how many
+    moved."""
+    repaired, inside = step_out(vertices, body_vertices, body_faces, radius)
+    return repaired, float(inside.mean()), int(inside.sum())
 
 
 def _hood_down(
@@ -332,7 +332,6 @@ def _drape_garment(
     started = time.perf_counter()
     draped, inside, fixed = _repair(
         result.vertices.astype(np.float64),
-        sewn.faces,
         body_vertices,
         body_faces,
         settings.particle_radius,
