@@ -79,7 +79,6 @@ def test_area_and_gap_grow_with_size(tiny: Path) -> None:
 
 
 def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
-    caught = []
     for garments_of in stats_by_subject(tiny).values():
         for garment in garments_of:
             assert garment["inside_before_fix"] < 0.01
@@ -87,18 +86,13 @@ def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
             # 1.33 at most measured here: the pants one size below a heavy
             # subject's chart size (the sewing tests allow 1.35).
             assert garment["p99_stretch"] < 1.35
-            if garment["max_stretch"] > CAUGHT:
-                caught.append(garment)
-            else:  # generator v1 had edges at 6x in most garments
-                assert garment["max_stretch"] < 2.9, garment  # 2.79 measured
-    # Two of the 18 here, both the heaviest subject's pants (M and XL, at 4.1x
-    # and 3.2x): a limit of the generator's start on heavy bodies
-    # (docs/dataset.md). Its tees were caught too (21x and 32x) until the
-    # plan raised its arms clear of the torso; a caught tee, or more caught
-    # garments, would be a regression.
-    found = [(g["garment_class"], g["size"], g["max_stretch"]) for g in caught]
-    assert len(caught) <= 2, found
-    assert all(garments.spec(g["garment_class"]).layer == "lower" for g in caught), found
+            # No cloth caught (2.67 measured: the heaviest subject's M
+            # pants). Its tees were caught between arm and torso (21x, 32x)
+            # until the plan raised its arms, and its M and XL pants (4.05x,
+            # 3.19x) until the vertices a drape leaves inside the body
+            # stepped out to its nearest point (docs/dataset.md); generator
+            # v1 had edges at 6x in most garments.
+            assert garment["max_stretch"] < 2.9, garment
 
 
 def test_registration_lies_on_the_outer_surface(
