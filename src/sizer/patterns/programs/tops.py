@@ -1,45 +1,17 @@
-"""Garment programs: a class's pattern drafted from its size table's
-measurements (`sizer.patterns.sizes`), the same for every wearer.
-
-Panels are drafted in their own plane seen from outside, x across and y
-up from the hem. Panel and edge names say which side of the wearer they
-are on; the `left`/`right` of a panel's edges are the wearer's.
-"""
+"""The tops' programs: a front and a back (the tee's block), set-in
+sleeves (into cuffs where the size table has a cuff), a collar band, a
+placket or a hood."""
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sizer.patterns.design import REGULAR, Design, apply
+from sizer.patterns.design import REGULAR, Design
 from sizer.patterns.panel import Edge, Panel, Pattern, Seam, bezier
-from sizer.patterns.sizes import garment_measurements
+from sizer.patterns.programs.drafting import measurements
 
-__all__ = [
-    "LEG_LENGTHS",
-    "PROGRAMS",
-    "coat",
-    "dress_shirt",
-    "hoodie",
-    "leg_length_for",
-    "pants",
-    "pattern",
-    "polo",
-    "shirt",
-    "shorts",
-    "skirt",
-    "t_shirt",
-    "vest",
-]
-
-# Trousers come in leg lengths as well as sizes (inseam change, m), as
-# shops sell them (W32/L30): a shopper picks the one nearest their inseam.
-LEG_LENGTHS = {"short": -0.05, "regular": 0.0, "long": 0.05}
-# The hem of a well-chosen length ends this far above the body's inseam
-# end (the sole): at the ankle, not on the foot.
-HEM_ABOVE_SOLE = 0.06
+__all__ = ["coat", "dress_shirt", "hoodie", "polo", "shirt", "t_shirt", "vest"]
 
 
 def _torso_panel(name: str, m: dict[str, float], neck_drop: float, plus_x: str) -> Panel:
@@ -226,43 +198,43 @@ def _sleeve(name: str, m: dict[str, float], armhole: float) -> Panel:
 def t_shirt(size: str, design: Design = REGULAR) -> Pattern:
     """A crew-neck tee with set-in short sleeves: front, back and two
     sleeves (4 panels, 8 seams)."""
-    return _top("t-shirt", _measurements("t-shirt", size, design))
+    return _top("t-shirt", measurements("t-shirt", size, design))
 
 
 def polo(size: str, design: Design = REGULAR) -> Pattern:
     """A polo: the tee's block with a collar band open at the front over a
     placket set into the front (6 panels, 14 seams)."""
-    return _top("polo", _measurements("polo", size, design), collar=True, placket=True)
+    return _top("polo", measurements("polo", size, design), collar=True, placket=True)
 
 
 def shirt(size: str, design: Design = REGULAR) -> Pattern:
     """A casual shirt: long sleeves into cuffs, a collar band open at the
     front (7 panels, 15 seams)."""
-    return _top("shirt", _measurements("shirt", size, design), collar=True)
+    return _top("shirt", measurements("shirt", size, design), collar=True)
 
 
 def dress_shirt(size: str, design: Design = REGULAR) -> Pattern:
     """A dress shirt: the shirt's construction from a slimmer, longer size
     table."""
-    return _top("dress-shirt", _measurements("dress-shirt", size, design), collar=True)
+    return _top("dress-shirt", measurements("dress-shirt", size, design), collar=True)
 
 
 def hoodie(size: str, design: Design = REGULAR) -> Pattern:
     """A hoodie: long sleeves into ribbed cuffs and a two-panel hood sewn
     to the neck (8 panels, 18 seams)."""
-    return _top("hoodie", _measurements("hoodie", size, design), hood=True)
+    return _top("hoodie", measurements("hoodie", size, design), hood=True)
 
 
 def vest(size: str, design: Design = REGULAR) -> Pattern:
     """A sleeveless vest (tank top): front and back sewn at the sides and
     shoulders; the armholes are openings (2 panels, 4 seams)."""
-    return _top("vest", _measurements("vest", size, design), sleeves=False)
+    return _top("vest", measurements("vest", size, design), sleeves=False)
 
 
 def coat(size: str, design: Design = REGULAR) -> Pattern:
     """A coat to mid-thigh: cut over the hip, long sleeves, a standing
     collar open at the front (5 panels, 13 seams)."""
-    return _top("coat", _measurements("coat", size, design), collar=True)
+    return _top("coat", measurements("coat", size, design), collar=True)
 
 
 def _top(
@@ -360,180 +332,3 @@ def _top(
                     Seam(cuff, "side_plus", cuff, "side_minus"),
                 ]
     return Pattern(name, panels, tuple(seams), meta=m)
-
-
-def _leg_panel(m: dict[str, float], front: bool) -> Panel:
-    """One leg's front or back, drafted for the wearer's left seen from
-    the front (front) or the wearer's right seen from behind (back): the
-    side seam at +x, the centre (crotch) seam at x <= 0."""
-    offset = -0.01 if front else 0.01  # backs are cut wider than fronts
-    hip = m["hip"] / 4 + offset
-    waist = m["waist"] / 4 + offset
-    extension = m["hip"] * (0.05 if front else 0.1)
-    inseam, rise = m["inseam"], m["rise"]
-    top = inseam + rise
-    hip_y = top - 0.65 * rise
-    knee_y = 0.45 * inseam
-    thigh = m["thigh"] / 2 + 2 * offset
-    centre = -extension + thigh / 2
-    opening = m["leg_opening"] / 4 + offset
-    # Trousers pass the knee; shorts end above it.
-    half_knee = [m["knee"] / 4 + offset] if "knee" in m else []
-    knee = [(centre + half, knee_y) for half in half_knee]
-    inner_knee = [(centre - half, knee_y) for half in half_knee]
-    return Panel(
-        "leg",
-        (
-            Edge.line("hem", (centre - opening, 0.0), (centre + opening, 0.0)),
-            Edge.polyline(
-                "side",
-                (centre + opening, 0.0),
-                *knee,
-                (-extension + thigh, inseam),
-                (hip, hip_y),
-                (waist, top),
-            ),
-            Edge.line("waist", (waist, top), (0.0, top)),
-            Edge.curve(
-                "centre",
-                (0.0, top),
-                (0.0, inseam + 0.25 * (top - inseam)),
-                (-0.4 * extension, inseam),
-                (-extension, inseam),
-            ),
-            Edge.polyline("inseam", (-extension, inseam), *inner_knee, (centre - opening, 0.0)),
-        ),
-    )
-
-
-def leg_length_for(inseam_cm: float, size: str = "M") -> str:
-    """The leg length whose hem ends nearest the ankle of a body with this
-    inseam (cm; `sizer.body.measure`)."""
-    regular = garment_measurements("pants", size)["inseam"]
-    wanted = inseam_cm / 100 - HEM_ABOVE_SOLE
-    return min(LEG_LENGTHS, key=lambda name: abs(regular + LEG_LENGTHS[name] - wanted))
-
-
-def pants(size: str, design: Design = REGULAR) -> Pattern:
-    """Straight-leg trousers: a front and a back per leg (4 panels, 6
-    seams: centre front, centre back, two side seams, two inseams), in the
-    design's leg length (`LEG_LENGTHS`)."""
-    if design.leg not in LEG_LENGTHS:
-        raise ValueError(f"leg: expected one of {list(LEG_LENGTHS)}, got {design.leg!r}")
-    m = _measurements("pants", size, design)
-    m["inseam"] += LEG_LENGTHS[design.leg]
-    return _legwear("pants", m)
-
-
-def shorts(size: str, design: Design = REGULAR) -> Pattern:
-    """Shorts to mid-thigh: the trousers' four panels and six seams, cut
-    above the knee."""
-    return _legwear("shorts", _measurements("shorts", size, design))
-
-
-def _measurements(garment_class: str, size: str, design: Design) -> dict[str, float]:
-    m = garment_measurements(garment_class, size)
-    return m if design == REGULAR else apply(garment_class, m, design)
-
-
-def _legwear(name: str, m: dict[str, float]) -> Pattern:
-    front, back = _leg_panel(m, front=True), _leg_panel(m, front=False)
-    panels = {
-        "front_left": front.renamed("front_left"),
-        "front_right": front.mirrored().renamed("front_right"),
-        "back_right": back.renamed("back_right"),
-        "back_left": back.mirrored().renamed("back_left"),
-    }
-    seams = (
-        Seam("front_left", "centre", "front_right", "centre"),
-        Seam("back_right", "centre", "back_left", "centre"),
-        Seam("front_left", "side", "back_left", "side"),
-        Seam("back_right", "side", "front_right", "side"),
-        Seam("front_left", "inseam", "back_left", "inseam"),
-        Seam("back_right", "inseam", "front_right", "inseam"),
-    )
-    return Pattern(name, panels, seams, meta=m)
-
-
-def skirt(size: str, design: Design = REGULAR) -> Pattern:
-    """An A-line skirt: a front and a back flaring from the hip to the hem,
-    sewn at the sides, and a waistband in two halves drafted above them
-    (4 panels, 6 seams)."""
-    m = _measurements("skirt", size, design)
-    length, band = m["length"], m["waistband"]
-    hip_y = length - m["hip_depth"]
-    waist, hip, hem = m["waist"] / 4, m["hip"] / 4, m["hem"] / 4
-
-    def half(name: str, plus_x: str) -> Panel:
-        minus_x = "right" if plus_x == "left" else "left"
-        return Panel(
-            name,
-            (
-                Edge.line("hem", (-hem, 0.0), (hem, 0.0)),
-                Edge.curve(
-                    f"side_{plus_x}",
-                    (hem, 0.0),
-                    (hip + 0.25 * (hem - hip), 0.5 * hip_y),
-                    (hip, hip_y + 0.3 * (length - hip_y)),
-                    (waist, length),
-                ),
-                Edge.line("waist", (waist, length), (-waist, length)),
-                Edge.curve(
-                    f"side_{minus_x}",
-                    (-waist, length),
-                    (-hip, hip_y + 0.3 * (length - hip_y)),
-                    (-hip - 0.25 * (hem - hip), 0.5 * hip_y),
-                    (-hem, 0.0),
-                ),
-            ),
-        )
-
-    def waistband(name: str, plus_x: str) -> Panel:
-        minus_x = "right" if plus_x == "left" else "left"
-        return Panel(
-            name,
-            (
-                Edge.line("bottom", (-waist, length), (waist, length)),
-                Edge.line(f"side_{plus_x}", (waist, length), (waist, length + band)),
-                Edge.line("waist", (waist, length + band), (-waist, length + band)),
-                Edge.line(f"side_{minus_x}", (-waist, length + band), (-waist, length)),
-            ),
-        )
-
-    panels = {
-        "front": half("front", "left"),
-        "back": half("back", "right"),
-        "band_front": waistband("band_front", "left"),
-        "band_back": waistband("band_back", "right"),
-    }
-    seams = (
-        Seam("front", "side_left", "back", "side_left"),
-        Seam("front", "side_right", "back", "side_right"),
-        Seam("front", "waist", "band_front", "bottom"),
-        Seam("back", "waist", "band_back", "bottom"),
-        Seam("band_front", "side_left", "band_back", "side_left"),
-        Seam("band_front", "side_right", "band_back", "side_right"),
-    )
-    return Pattern("skirt", panels, seams, meta=m)
-
-
-PROGRAMS: dict[str, Callable[..., Pattern]] = {
-    "t-shirt": t_shirt,
-    "polo": polo,
-    "shirt": shirt,
-    "dress-shirt": dress_shirt,
-    "hoodie": hoodie,
-    "vest": vest,
-    "coat": coat,
-    "pants": pants,
-    "shorts": shorts,
-    "skirt": skirt,
-}
-
-
-def pattern(garment_class: str, size: str, design: Design = REGULAR) -> Pattern:
-    """The pattern of `garment_class` in letter size `size`, cut to
-    `design` (`sizer.patterns.design`)."""
-    if garment_class not in PROGRAMS:
-        raise ValueError(f"no garment program for {garment_class!r}; have {sorted(PROGRAMS)}")
-    return PROGRAMS[garment_class](size, design)
