@@ -66,16 +66,23 @@ def test_tiny_preset_plan_and_splits(tiny: Path) -> None:
 # v2's start on heavy bodies) stretches edges past this; such a garment
 # says nothing of how sizes grade, and the tests count them apart.
 CAUGHT = OVERSTRETCHED
+STRETCHED = 1.05  # draped area over cut area of a garment stretched over its wearer
 
 
 def test_area_and_gap_grow_with_size(tiny: Path) -> None:
     for (subject, name), garments_of in stats_by_subject(tiny).items():
         clean = [g for g in garments_of if g["max_stretch"] <= CAUGHT]
         ordered = sorted(clean, key=lambda g: SIZES.index(g["size"]))
-        areas = [g["area"] for g in ordered]
+        rest = [g["rest_area"] for g in ordered]  # each size in its own leg length
         gaps = [g["mean_gap"] for g in ordered]
-        assert areas == sorted(areas), (subject, name, areas)
+        assert rest == sorted(rest), (subject, name, rest)
         assert gaps == sorted(gaps), (subject, name, gaps)
+        # Draped, too, but for a size smaller than its wearer: stretched
+        # over the body (the heaviest subject's M trousers cover 6.9 % more
+        # than they were cut), it can cover more than the next size up.
+        relaxed = [g for g in ordered if g["area"] < STRETCHED * g["rest_area"]]
+        areas = [g["area"] for g in relaxed]
+        assert areas == sorted(areas), (subject, name, areas)
 
 
 def test_penetration_and_stretch_are_bounded(tiny: Path) -> None:
