@@ -233,21 +233,6 @@ def _sizer(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the coarse stage bends the knees 20 degrees on this capture (docs/registration.md)",
-)
-def test_a_capture_whose_coarse_fit_bends_the_knees(
-    model: body.BodyModel, samples: list[Any]
-) -> None:
-    sample = samples[1]
-    capture = scanner_mesh(
-        sample["scan/vertices"], sample["scan/faces"], _joints(model, sample), seed=77
-    )
-    registration = register(capture.vertices, capture.faces, body=model)
-    assert _errors(registration, capture, sample["registration"]).mean() <= 10.0
-
-
 def test_register_and_measure_commands(
     model: body.BodyModel, samples: list[Any], tmp_path: Path
 ) -> None:
@@ -271,9 +256,7 @@ def test_register_and_measure_commands(
     to_body = np.array(summary["scan_to_body"])
     back = (registered - to_body[:3, 3]) @ np.linalg.inv(to_body[:3, :3]).T
     errors = np.linalg.norm(back - capture.from_body(sample["registration"]), axis=1)
-    # How close: test_a_capture_whose_coarse_fit_bends_the_knees (this
-    # capture ends 12-13 mm off, a known limit).
-    assert errors.mean() <= 20.0
+    assert errors.mean() <= 10.0
     # Measured on the registered body: close to the true body's measures.
     measured = _sizer("measure", str(scan_path), "--json")
     assert measured.returncode == 0, measured.stderr
