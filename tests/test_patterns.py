@@ -35,6 +35,19 @@ def rectangle(name: str, width: float, height: float) -> Panel:
     )
 
 
+def placed_body(betas: list[float] | None = None) -> BodyPlacement:
+    """The default body in its rest pose, with `betas` (or the mean shape)."""
+    model = body.load("default")
+    out = model() if betas is None else model(betas=torch.tensor([betas]))
+    return BodyPlacement.of(
+        out.vertices[0].numpy(),
+        model.faces.numpy(),
+        out.joints[0].numpy(),
+        model.joint_names,
+        model.region_labels.numpy(),
+    )
+
+
 def boundary_edges(faces: NDArray) -> tuple[Counter, Counter]:
     directed: Counter = Counter()
     for face in faces.tolist():
@@ -139,15 +152,7 @@ def test_the_size_table_grades_every_pattern() -> None:
 
 
 def test_placement_starts_seams_close_and_wraps_the_body() -> None:
-    model = body.load("default")
-    out = model()
-    placement = BodyPlacement.of(
-        out.vertices[0].numpy(),
-        model.faces.numpy(),
-        out.joints[0].numpy(),
-        model.joint_names,
-        model.region_labels.numpy(),
-    )
+    placement = placed_body()
     for garment_class in PROGRAMS:
         p = pattern(garment_class, "M")
         mesh = sew(p, place(p, placement), spacing=0.02)
@@ -186,15 +191,7 @@ WIDE_HEAD_BETAS = [
 
 @pytest.mark.parametrize("betas", [None, WIDE_HEAD_BETAS], ids=["default", "wide-head"])
 def test_tops_start_with_their_armholes_below_the_shoulders(betas: list[float] | None) -> None:
-    model = body.load("default")
-    out = model() if betas is None else model(betas=torch.tensor([betas]))
-    placement = BodyPlacement.of(
-        out.vertices[0].numpy(),
-        model.faces.numpy(),
-        out.joints[0].numpy(),
-        model.joint_names,
-        model.region_labels.numpy(),
-    )
+    placement = placed_body(betas)
     shoulder = placement.joints["left_shoulder"] @ placement.up
     tops = [name for name in PROGRAMS if "armhole_depth" in garment_measurements(name, "M")]
     for garment_class, size in itertools.product(tops, SIZES):
