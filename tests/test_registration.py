@@ -201,6 +201,24 @@ def test_scanner_meshes_register_to_their_true_registrations(
         np.testing.assert_allclose(again.numpy(), registration.vertices, atol=1e-4)
 
 
+@pytest.mark.parametrize("seed", [78, 79])
+def test_legs_in_trousers_get_their_length_from_the_feet(
+    model: body.BodyModel, samples: list[Any], seed: int
+) -> None:
+    """Captures of the tallest subject whose legs the fit left 6 cm short
+    while the normal test dropped the matches of the scan's feet (11-14
+    mm mean error, the feet flexed down to reach the scan)."""
+    sample = samples[1]
+    joints = _joints(model, sample)
+    capture = scanner_mesh(sample["scan/vertices"], sample["scan/faces"], joints, seed=seed)
+    registration = register(capture.vertices, capture.faces, body=model)
+    assert _errors(registration, capture, sample["registration"]).mean() <= 8.0
+    to_body = registration.scan_to_body
+    true_ankle = to_body[:3, :3] @ capture.from_body(joints["left_ankle"][None])[0] + to_body[:3, 3]
+    fitted_ankle = registration.joints[model.joint_names.index("left_ankle")]
+    assert abs(fitted_ankle[2] - true_ankle[2]) < 0.02
+
+
 def test_a_bare_body_gets_small_offsets(model: body.BodyModel, samples: list[Any]) -> None:
     sample = samples[0]
     scan_vertices, scan_faces = scan_like(sample["body"], model.faces.numpy(), seed=5)

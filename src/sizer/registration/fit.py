@@ -218,6 +218,7 @@ class _Objective:
         self.surface = surface
         self.settings = settings
         self.rng = rng
+        self.floor = float(surface.scan.samples[:, 2].min())  # the scan stands on it
 
     def __call__(self, vertices: torch.Tensor, stage: Stage, clothed: bool = True) -> torch.Tensor:
         """(B,) the robust mean distance both ways of each body."""
@@ -228,6 +229,10 @@ class _Objective:
             samples, sample_normals = samples[chosen], scan.normals[chosen]
         else:
             sample_normals = scan.normals
+        # The feet are all that shows how long legs in trousers are, and a
+        # body whose legs start too short meets the tops of the scan's feet
+        # with its shins, across the normals: the feet keep their matches.
+        feet = samples[:, 2] < self.floor + FOOT_BAND
         losses = []
         detached = vertices.detach().numpy()
         for body, body_vertices in zip(vertices, detached, strict=True):
@@ -236,7 +241,7 @@ class _Objective:
             found = bvh.closest_points(samples)
             normals = face_normals(body_vertices, self.faces)[found.face_ids]
             keep = (found.distances < stage.max_distance) & (
-                _cosines(normals, sample_normals) > self.settings.min_cosine
+                (_cosines(normals, sample_normals) > self.settings.min_cosine) | feet
             )
             weight = np.ones(len(samples))
             if clothed:
