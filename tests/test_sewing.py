@@ -39,6 +39,25 @@ def test_push_out_clears_the_body_along_the_garment_normals() -> None:
     np.testing.assert_array_equal(untouched, far)
 
 
+def test_push_out_with_overshoot_leaves_a_limb_by_its_nearest_side() -> None:
+    # A limb along x (an ellipsoid 60 cm long and 6 cm thick) and a strip
+    # of cloth across it, 1 cm inside its +y side, its normals along x.
+    sphere, limb_faces = uv_sphere(48, 64, 1.0)
+    limb = (sphere * np.array([0.3, 0.03, 0.03])).astype(np.float32)
+    cloth = np.array([[0.0, 0.02, -0.01], [0.0, 0.02, 0.01], [0.0, 0.025, 0.0]])
+    cloth_faces = np.array([[0, 1, 2]])
+    along, _ = push_out(cloth, cloth_faces, limb, limb_faces, 0.008)
+    assert np.abs(along[:, 0]).min() > 0.08  # 10-12 cm down the limb
+    stepped, count = push_out(cloth, cloth_faces, limb, limb_faces, 0.008, overshoot=3.0)
+    assert count == 3
+    # Out of the +y side, a little over the depth: the naive reference is
+    # the ellipsoid's nearest point, almost straight up in y.
+    travelled = np.linalg.norm(stepped - cloth, axis=1)
+    assert (travelled < 0.03).all(), travelled
+    assert (stepped[:, 1] > 0.03).all()
+    assert signed_distances(limb, limb_faces, stepped).min() > 0.006
+
+
 def test_step_out_moves_what_is_inside_to_the_nearest_surface() -> None:
     radius = 0.1
     body_vertices, body_faces = uv_sphere(48, 64, radius)

@@ -153,6 +153,7 @@ def push_out(
     clearance: float,
     reach: float = np.inf,
     rounds: int = 8,
+    overshoot: float | None = None,
 ) -> tuple[NDArray[np.float64], int]:
     """Garment vertices behind a surface (the body, or a garment under this
     one) or nearer than `clearance` in front of it, moved out along the
@@ -163,12 +164,21 @@ def push_out(
     surface count: an open surface (a garment) has a front and a back only
     near itself.
 
+    A vertex whose normal runs along a limb travels down it (a top's start
+    had vertices 1.5 cm inside the upper arm pushed 10-40 cm, through the
+    arm, and the cloth came out wrapped round it). With `overshoot`, for
+    a closed surface: a vertex the normals carried farther than
+    `overshoot` times the distance it had to clear goes to the surface's
+    nearest point and `clearance` beyond instead.
+
     Returns the moved vertices and how many moved."""
     bvh = MeshBVH(surface_vertices, surface_faces)
     normals = vertex_normals(vertices, faces).astype(np.float64)
-    moved = np.array(vertices, dtype=np.float64)
+    start = np.array(vertices, dtype=np.float64)
+    moved = start.copy()
     touched = np.zeros(len(vertices), dtype=bool)
     near_surface = bvh.closest_points(vertices).distances < reach
+    first_need = clearance - bvh.signed_distances(moved).astype(np.float64)
     for _ in range(rounds):
         need = clearance - bvh.signed_distances(moved).astype(np.float64)
         near = (need > 1e-4) & near_surface
@@ -176,7 +186,25 @@ def push_out(
             break
         touched |= near
         moved[near] += need[near, None] * normals[near]
+    if overshoot is not None:
+        travelled = np.linalg.norm(moved - start, axis=1)
+        far = np.flatnonzero(touched & (travelled > overshoot * np.maximum(first_need, 1e-4)))
+        if len(far):
+            moved[far] = _clear_of_nearest(bvh, start[far], clearance)
     return moved, int(touched.sum())
+
+
+def _clear_of_nearest(
+    bvh: MeshBVH, points: NDArray[np.float64], clearance: float
+) -> NDArray[np.float64]:
+    """Each point moved to its nearest point on a closed surface and
+    `clearance` out along the line between them."""
+    nearest = bvh.closest_points(points).points.astype(np.float64)
+    outward = nearest - points  # from behind the surface: out is towards it
+    outward *= np.where(bvh.signed_distances(points) < 0, 1.0, -1.0)[:, None]
+    outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+    placed: NDArray[np.float64] = nearest + clearance * outward
+    return placed
 
 
 def step_out(
@@ -191,11 +219,9 @@ def step_out(
     of one limb can land in another); the rest stay put. A vertex moves
     at most its depth plus `clearance`, so no edge grows by more than
     twice that: for a handful of vertices a drape left in the body.
-    (`push_out` moves along the garment's normals, which keeps a whole
-    start shape's triangles from collapsing, but a vertex whose normal
-    runs along a limb travels down it: 13 vertices 1-2.6 cm inside a
-    vest's armhole moved up to 20 cm, and their edges to 13x their rest
-    length.)
+    (`push_out` along the garment's normals moved 13 vertices 1-2.6 cm
+    inside a vest's armhole up to 20 cm, and their edges to 13x their
+    rest length.)
 
     Returns the moved vertices and which were behind the surface."""
     bvh = MeshBVH(surface_vertices, surface_faces)
@@ -205,10 +231,7 @@ def step_out(
         inside = np.flatnonzero(bvh.signed_distances(moved) < 0)
         if len(inside) == 0:
             break
-        nearest = bvh.closest_points(moved[inside]).points.astype(np.float64)
-        outward = nearest - moved[inside]
-        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
-        moved[inside] = nearest + clearance * outward
+        moved[inside] = _clear_of_nearest(bvh, moved[inside], clearance)
     return moved, behind
 
 

@@ -54,6 +54,13 @@ __all__ = [
 
 WAISTBAND = 0.04  # m: the top of a lower garment is a waistband this deep
 WAISTBAND_STIFFNESS = 5.0
+# A top's start vertex pushed along its normal for more than this many
+# times the distance it had to clear steps to the body's nearest point
+# instead: of a start's 1,000-2,700 pushed vertices 90 % travel under 1.3
+# times it, the 10-50 past 3 times (up to 100 times) were inside an arm or
+# a thigh. Not for trousers: between the legs the nearest point caught
+# three of tiny's nine pants (3.4-4.0x) that draped clean without it.
+START_OVERSHOOT = 3.0
 LAYER_CLEARANCE = 0.006  # m: an upper garment starts this far outside the lower one
 LAYER_REACH = 0.03  # m: ... where it starts within this of the lower one
 REGISTRATION_ROUNDS = (16.0, 4.0, 1.0, 0.25)  # smoothness weight of each round
@@ -299,7 +306,12 @@ def _drape_garment(
     body_vertices = placement.vertices.astype(np.float32)
     body_faces = placement.faces.astype(np.int32)
     start, pushed = push_out(
-        sewn.vertices, sewn.faces, body_vertices, body_faces, settings.start_clearance
+        sewn.vertices,
+        sewn.faces,
+        body_vertices,
+        body_faces,
+        settings.start_clearance,
+        overshoot=START_OVERSHOOT if tpl.layer == "upper" else None,
     )
     if under is not None:
         start, over = push_out(
