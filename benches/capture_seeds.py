@@ -48,7 +48,7 @@ def main() -> None:
         # The true ankle in the registration's body frame.
         to_body = registration.scan_to_body
         true_ankle = to_body[:3, :3] @ capture.from_body(joints["left_ankle"][None])[0]
-        height = registration.joints[ankle, 2] - (true_ankle + to_body[:3, 3])[2]
+        height = registration.joints[ankle, 2] - (true_ankle[2] + to_body[2, 3])
         means.append(float(errors.mean()))
         p95 = np.percentile(errors, 95)
         print(f"{seed:5d} {errors.mean():6.2f} {p95:6.1f} {100 * height:6.1f}")

@@ -178,15 +178,16 @@ def push_out(
     moved = start.copy()
     touched = np.zeros(len(vertices), dtype=bool)
     near_surface = bvh.closest_points(vertices).distances < reach
-    first_need = clearance - bvh.signed_distances(moved).astype(np.float64)
+    first_need = None  # what each vertex had to clear: the first round's need
     for _ in range(rounds):
         need = clearance - bvh.signed_distances(moved).astype(np.float64)
+        first_need = need if first_need is None else first_need
         near = (need > 1e-4) & near_surface
         if not near.any():
             break
         touched |= near
         moved[near] += need[near, None] * normals[near]
-    if overshoot is not None:
+    if overshoot is not None and first_need is not None:
         travelled = np.linalg.norm(moved - start, axis=1)
         far = np.flatnonzero(touched & (travelled > overshoot * np.maximum(first_need, 1e-4)))
         if len(far):
