@@ -1,11 +1,13 @@
 """Drape time of generator v2 per outfit and worker process, split by
-phase (pattern and sewn mesh, seam closing, settling, registration into
-the template), on the default body and sampled adults, in sizes S to XL.
+phase (pattern and sewn mesh, building the cloth scene, seam closing,
+settling, registration into the template), on the default body and
+sampled adults, in sizes S to XL.
 One thread, as each worker of `sizer data synth` runs.
 
     python benches/sewing.py [--subjects 2] [--sizes S XL] [--device cpu]
 
-The goal is at most 30 s per outfit (t-shirt over trousers) per process.
+The goal is at most 20 s per outfit (t-shirt over trousers) per process,
+with two such processes at once as `--workers 2` runs.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from sizer import body
 from sizer.data.synth import Outfit
 from sizer.data.synth.sewn import dress_sewn
 
-PHASES = ("sewing", "closing", "settling", "registration")
+PHASES = ("sewing", "scene", "closing", "settling", "registration")
 
 
 def main() -> None:
@@ -40,8 +42,10 @@ def main() -> None:
     # Warm-up: warp compiles its kernels once per process (cached on disk).
     warm = Outfit("warm", shapes[0], np.zeros((model.num_joints, 3)), {"t-shirt": "M"}, 0)
     dress_sewn(model, warm, device=args.device)
-    print("| subject | size | garment | sewing | closing | settling | registration | total |")
-    print("|---|---|---|---:|---:|---:|---:|---:|")
+    print(
+        "| subject | size | garment | sewing | scene | closing | settling | registration | total |"
+    )
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|")
     outfits = []
     for index, betas in enumerate(shapes):
         for size in args.sizes:

@@ -17,6 +17,10 @@ DIR/
       meta                  the sample's manifest entry as JSON
 ```
 
+Generator v2 writes every position on a grid of `QUANTUM` (0.1 mm,
+`on_grid`): far below what the cloth or a scanner resolves, and what lets
+a pack (`sizer.data.packing`) store a sample exactly.
+
 Samples are written under a temporary name and renamed, so a killed run
 never leaves half a file; the manifest is rebuilt from the sample files
 (with their checksums) whenever a generation pass ends.
@@ -43,12 +47,16 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "FORMAT",
+    "QUANTUM",
     "VERSION",
     "Manifest",
     "Sample",
     "SampleEntry",
     "Timings",
+    "from_grid_steps",
+    "grid_steps",
     "load_sample",
+    "on_grid",
     "open_sample",
     "read_manifest",
     "read_sample",
@@ -62,6 +70,28 @@ FORMAT = "sizer-dataset"
 VERSION = 1
 SPLITS = ("train", "test")
 REQUIRED = ("registration", "body", "betas", "pose", "trans")  # every sample has these
+QUANTUM = 1e-4  # m: the grid positions are stored on (generator v2, packs)
+
+
+def grid_steps(values: NDArray[Any]) -> NDArray[np.int64]:
+    """`values` (m) as whole numbers of `QUANTUM` (rounded)."""
+    steps: NDArray[np.int64] = np.rint(np.asarray(values, dtype=np.float64) / QUANTUM).astype(
+        np.int64
+    )
+    return steps
+
+
+def from_grid_steps(steps: NDArray[np.int64], dtype: Any = np.float32) -> NDArray[Any]:
+    """Whole numbers of `QUANTUM` as positions (m) of `dtype`."""
+    values: NDArray[Any] = (np.asarray(steps, dtype=np.float64) * QUANTUM).astype(dtype)
+    return values
+
+
+def on_grid(values: NDArray[Any]) -> NDArray[Any]:
+    """`values` (m) rounded to the nearest multiple of `QUANTUM`, in their
+    dtype: what `from_grid_steps(grid_steps(values))` gives back exactly."""
+    values = np.asarray(values)
+    return from_grid_steps(grid_steps(values), values.dtype)
 
 
 @dataclass(frozen=True)

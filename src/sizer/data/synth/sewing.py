@@ -5,12 +5,18 @@ The sewn mesh (`sizer.patterns.sew`) starts wrapped round the body with
 its seams merged, so the cloth next to a seam that starts apart is
 stretched. Two phases then make the garment:
 
-1. **closing**: small steps (1/300 s) without gravity and with particle
+1. **closing**: small steps (1/150 s) without gravity and with particle
    speeds capped, so the seams pull shut gently (at the normal step they
-   closed so violently that cloth passed through limbs); a lower garment's
-   waistband is held where it started meanwhile, or it would slide down;
+   closed so violently that cloth passed through limbs), until the cloth
+   has stopped moving (99 % of the particles slower than 8 cm/s); a lower
+   garment's waistband is held where it started meanwhile, or it would
+   slide down;
 2. **settling**: normal steps (1/30 s) under gravity until 99 % of the
-   particles move slower than 1 cm/s.
+   particles move slower than 1 cm/s, without the edge-triangle
+   untangling the closing needs.
+
+docs/dataset.md gives the phase times these settings were chosen by and
+the data card before and after.
 
 The rest shape is each triangle's flat panel coordinates.
 
@@ -55,16 +61,30 @@ logger = logging.getLogger(__name__)
 class SewingSettings:
     """Simulation settings of generator v2 (SI units)."""
 
-    closing_dt: float = 1.0 / 300
-    closing_steps: int = 150
+    # Closing: steps of 1/150 s (1/300 s before, twice as many steps for the
+    # same cloth time); under the speed cap a seam moves at most 4 mm a
+    # step, within the 8 mm the body's contacts reach.
+    closing_dt: float = 1.0 / 150
+    closing_steps: int = 75  # at most
     closing_speed: float = 0.6  # m/s: particle speeds are capped at this while closing
     closing_iterations: int = 4
+    # The closing ends early once it is done: after at least
+    # `closing_min_steps`, when the 99th percentile of the particle speeds
+    # (checked every `closing_check` steps) is under `closing_done_speed`
+    # (m/s; 0 runs every step).
+    closing_min_steps: int = 20
+    closing_check: int = 5
+    closing_done_speed: float = 0.08
+    # Whether the cloth's edge-triangle untangling runs while it settles
+    # (a third of a step's time); the seams close with it on, and contacts
+    # keep the settling cloth from passing through itself either way.
+    settle_untangling: bool = False
     settle_dt: float = 1.0 / 30
     settle_frames: int = 90  # at most
-    min_settle_frames: int = 15
+    min_settle_frames: int = 10
     settle_speed: float = 0.01  # m/s: settled when the 99th percentile is below
     iterations: int = 10
-    linear_iterations: int = 10
+    linear_iterations: int = 5  # PCG iterations per solver iteration
     density: float = 0.18  # kg/m²
     stretch: tuple[float, float, float] = (100.0, 100.0, 30.0)  # N/m: u, v, shear
     bending: float = 5e-6
@@ -129,7 +149,10 @@ class SewingResult:
     """Attributes:
     vertices: (N, 3) the draped garment.
     settled: whether the speed criterion was met; p99_speed (m/s) at the end.
-    closing_seconds, settle_seconds: wall time per phase.
+    scene_seconds, closing_seconds, settle_seconds: wall time to build the
+        cloth scene and of each phase.
+    closing_steps: steps of the closing phase (fewer than the settings'
+        most when it was done early).
     settle_frames: frames of the settling phase.
     guide_steps: steps of the guide done (fewer than asked when it was let
         go early because the simulation blew up).
@@ -143,6 +166,8 @@ class SewingResult:
     settle_frames: int
     history: list[float] = field(default_factory=list)
     guide_steps: int = 0
+    closing_steps: int = 0
+    scene_seconds: float = 0.0
 
 
 def push_out(
@@ -321,9 +346,11 @@ def simulate_sewing(
         SimulationFailedError: the cloth blew up while closing or settling, or
             the garment took longer than `settings.max_seconds`.
     """
+    started = time.perf_counter()
     scene = cloth_scene(
         collider_vertices, collider_faces, start, faces, rest, stiffness_scale, settings, device
     )
+    scene_seconds = time.perf_counter() - started
     model, solver = scene.model, scene.solver
     masses = model.particle_mass.numpy()
     watch = _Watch(settings.max_seconds)
@@ -343,6 +370,14 @@ def simulate_sewing(
         if fast.any():
             velocity[fast] *= (settings.closing_speed / speed[fast])[:, None]
             scene.current.particle_qd.assign(velocity)
+        if (
+            step >= settings.closing_min_steps
+            and step % settings.closing_check == 0
+            and float(np.percentile(np.minimum(speed, settings.closing_speed), 99))
+            < settings.closing_done_speed
+        ):
+            break
+    closing_steps = step
     closing_seconds = time.perf_counter() - started
     model.particle_mass.assign(masses)
     solver.config.iterations = settings.iterations
@@ -352,6 +387,8 @@ def simulate_sewing(
     guide_steps = 0
     if guide is not None and len(guide.vertices):
         guide_steps = _guide(scene, masses, guide, watch)
+    if not settings.settle_untangling and solver.collision is not None:
+        solver.collision.stiff_ef = 0.0
     history: list[float] = []
     speed_p99 = float("inf")
     frame = 0
@@ -371,4 +408,6 @@ def simulate_sewing(
         settle_frames=frame,
         history=history,
         guide_steps=guide_steps,
+        closing_steps=closing_steps,
+        scene_seconds=scene_seconds,
     )

@@ -24,6 +24,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import REGIONS, BodyModel
+from sizer.data.store import on_grid
 from sizer.data.synth.fabric import draw_cloth, with_cloth
 from sizer.data.synth.outfit import Outfit, personal_details, subject
 from sizer.data.synth.scan import scan_like
@@ -99,6 +100,7 @@ class SewnGarmentStats:
     frames: int
     settled: bool
     p99_speed: float  # m/s at the last frame
+    closing_steps: int
     pushed_at_start: int
     fit: dict[str, Any]
     registration_to_drape: float  # m, mean: template vertices to the drape
@@ -146,7 +148,7 @@ def register_to_template(
     does not reach).
     """
     from scipy.sparse import coo_matrix, diags, identity
-    from scipy.sparse.linalg import splu
+    from scipy.sparse.linalg import cg
 
     start = np.asarray(start, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
@@ -179,8 +181,16 @@ def register_to_template(
             ).tocsr()
             system = identity(count) + drape_share * (pull.T @ pull) + weight * smoothness
             right = targets + drape_share * (pull.T @ drape_vertices) + weight * anchored
-            factor = splu(system.tocsc())
-            current = np.stack([factor.solve(right[:, axis]) for axis in range(3)], axis=1)
+            # Conjugate gradients from the last fit (a few dozen iterations
+            # to 1e-10; an LU factorisation per fit was most of the time).
+            jacobi = diags(1.0 / system.diagonal())
+            current = np.stack(
+                [
+                    cg(system, right[:, axis], x0=current[:, axis], rtol=1e-10, M=jacobi)[0]
+                    for axis in range(3)
+                ],
+                axis=1,
+            )
     landed = drape.closest_points(current)
     to_drape = float(landed.distances.mean())
     registered = landed.points.astype(np.float64)
@@ -340,6 +350,7 @@ def _drape_garment(
         device=device,
         guide=guide,
     )
+    seconds["scene"] = result.scene_seconds
     seconds["closing"], seconds["settling"] = result.closing_seconds, result.settle_seconds
     started = time.perf_counter()
     draped, inside, fixed = _repair(
@@ -380,6 +391,7 @@ def _drape_garment(
         max_stretch=max_stretch,
         p99_stretch=p99_stretch,
         frames=result.settle_frames,
+        closing_steps=result.closing_steps,
         settled=result.settled,
         p99_speed=result.p99_speed,
         pushed_at_start=pushed,
@@ -474,6 +486,15 @@ def dress_sewn(
             ),
         }
     )
+    # Every position on the dataset's grid (0.1 mm), before the scan is made
+    # of the registration: a pack then stores the sample exactly.
+    for key in arrays:
+        if (
+            key in ("registration", "body")
+            or key.startswith("garment/")
+            or key.endswith("/vertices")
+        ):
+            arrays[key] = on_grid(arrays[key])
     if scan:
         arrays["scan/vertices"], arrays["scan/faces"] = scan_like(
             arrays["registration"], faces, seed=outfit.detail_seed + 1
