@@ -33,7 +33,7 @@ from sizer.geometry import vertex_normals
 
 ROOT = Path(__file__).parents[1]
 OLDEST = ROOT / "constraints" / "oldest.txt"
-EXTRAS = ("tensorboard", "newton", "warp", "trimesh", "scipy")
+EXTRAS = ("tensorboard", "newton", "warp", "trimesh", "scipy", "ray")
 
 
 def _environ() -> dict[str, str]:

@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sizer._argtypes import integer
+from sizer._argtypes import integer, positive_float
 
 __all__ = ["add_commands"]
 
@@ -39,8 +39,37 @@ def _synth(args: argparse.Namespace) -> int:
     from sizer.data import synthesize
 
     manifest = synthesize(
-        args.out, args.preset, args.seed, args.workers, args.shard, device=args.device
+        args.out,
+        args.preset,
+        args.seed,
+        args.workers,
+        args.shard,
+        device=args.device,
+        packs=args.packs,
+        stop_after=args.stop_after,
+        ray=args.ray,
     )
+    print(f"{len(manifest.samples)} samples in {args.out / 'manifest.json'}")
+    return 0
+
+
+def _pack(args: argparse.Namespace) -> int:
+    from sizer.data import pack, packed_ids
+
+    skip = packed_ids(args.skip_packed) if args.skip_packed is not None else set()
+    summary = pack(args.dir, args.output, skip=skip, commit=args.commit)
+    header = summary.header
+    print(
+        f"{len(header.samples)} samples ({len(header.failed)} failed) in {summary.path}: "
+        f"{summary.bytes / 1e6:.2f} MB, {summary.bytes_per_sample / 1e3:.1f} KB per sample"
+    )
+    return 0
+
+
+def _unpack(args: argparse.Namespace) -> int:
+    from sizer.data import unpack
+
+    manifest = unpack(args.packs, args.out, workers=args.workers)
     print(f"{len(manifest.samples)} samples in {args.out / 'manifest.json'}")
     return 0
 
@@ -200,7 +229,60 @@ def add_commands(commands: Any) -> None:
         default="cpu",
         help="simulation device: cpu (default) or a CUDA device (cuda, cuda:0); generator v2",
     )
+    synth.add_argument(
+        "--packs",
+        type=Path,
+        help="a folder of packs (*.pack): samples held in them count as done",
+    )
+    synth.add_argument(
+        "--stop-after",
+        type=positive_float,
+        metavar="MINUTES",
+        help="start no new sample after this many minutes; finish those in flight and stop",
+    )
+    synth.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the samples as tasks on the Ray cluster at ADDRESS ('auto': the one this "
+        "machine is in; none: a local instance of --workers CPUs); needs sizer[cluster]",
+    )
     synth.set_defaults(run=_synth)
+    packer = data_commands.add_parser(
+        "pack",
+        help="pack a dataset's finished samples into one compact, checksummed file",
+        description="Write the finished samples of the dataset in DIR (and the failed ones "
+        "its timings.jsonl lists) into one pack: positions to 0.05 mm as residuals of "
+        "their predictions, lzma-compressed, every record checksummed; sewn faces and "
+        "scan-like meshes rebuilt by recipe. `sizer data unpack` makes a dataset of it again.",
+    )
+    packer.add_argument("dir", type=Path, help="dataset directory")
+    packer.add_argument("-o", "--output", type=Path, required=True, help="the pack to write")
+    packer.add_argument(
+        "--skip-packed",
+        type=Path,
+        metavar="FOLDER",
+        help="leave out the samples held in the packs of FOLDER",
+    )
+    packer.add_argument(
+        "--commit", help="the generator commit to record (default: this checkout's)"
+    )
+    packer.set_defaults(run=_pack)
+    unpacker = data_commands.add_parser(
+        "unpack",
+        help="rebuild a dataset directory from packs",
+        description="Check every pack whole, then rebuild its samples into OUT (a dataset "
+        "directory that data card, eval, training and the datasets read as a generated "
+        "one); samples already in OUT are kept. A torn, altered or crafted pack is "
+        "refused by name and leaves OUT as it was.",
+    )
+    unpacker.add_argument("packs", type=Path, nargs="+", help="pack files")
+    unpacker.add_argument("--out", type=Path, required=True, help="dataset directory")
+    unpacker.add_argument(
+        "--workers", type=integer(1), default=1, help="worker processes (default 1)"
+    )
+    unpacker.set_defaults(run=_unpack)
     register = data_commands.add_parser(
         "register",
         help="register a v2 dataset's stored drapes into the class templates again",

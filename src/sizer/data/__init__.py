@@ -3,6 +3,7 @@ datasets over it."""
 
 from sizer.data.card import DataCard, data_card
 from sizer.data.dataset import SizePairs, SizerDataset
+from sizer.data.packing import PackHeader, PackSummary, pack, packed_ids, read_pack, unpack
 from sizer.data.sizer_files import (
     ParserArrays,
     SizerPairs,
@@ -27,6 +28,8 @@ from sizer.data.synth import register_dataset, synthesize
 __all__ = [
     "DataCard",
     "Manifest",
+    "PackHeader",
+    "PackSummary",
     "ParserArrays",
     "Sample",
     "SampleEntry",
@@ -40,10 +43,14 @@ __all__ = [
     "load_sample",
     "load_scan",
     "load_size_pairs",
+    "pack",
+    "packed_ids",
     "read_manifest",
+    "read_pack",
     "read_sample",
     "register_dataset",
     "synthesize",
+    "unpack",
     "write_manifest",
     "write_sample",
 ]

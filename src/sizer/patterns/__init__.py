@@ -4,7 +4,7 @@ sewn into one triangle mesh with a flat rest shape (`mesh`); size tables
 (`programs`) and their placement round a body (`placement`)."""
 
 from sizer.patterns.design import REGULAR, Design
-from sizer.patterns.mesh import PanelMesh, PatternMesh, sew, triangulate_panel
+from sizer.patterns.mesh import PanelMesh, PatternMesh, sew, sewn_faces, triangulate_panel
 from sizer.patterns.panel import SEAM_TOLERANCE, Edge, Panel, Pattern, Seam, bezier
 
 __all__ = [
@@ -19,5 +19,6 @@ __all__ = [
     "Seam",
     "bezier",
     "sew",
+    "sewn_faces",
     "triangulate_panel",
 ]

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from sizer.patterns.panel import Panel, Pattern
 
-__all__ = ["PanelMesh", "PatternMesh", "sew", "triangulate_panel"]
+__all__ = ["PanelMesh", "PatternMesh", "sew", "sewn_faces", "triangulate_panel"]
 
 Placement = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
@@ -243,6 +243,18 @@ def sew(
         openings=openings,
         seam_gap=np.array(gaps),
     )
+
+
+def sewn_faces(pattern: Pattern, spacing: float = 0.015) -> NDArray[np.int64]:
+    """The faces (F, 3) `sew` gives `pattern` at `spacing`, without placing
+    it: they follow from the panels' triangulation and the seams alone
+    (so a packed sample's drape can be stored without its faces)."""
+    unplaced = {name: _unplaced for name in pattern.panels}
+    return sew(pattern, unplaced, spacing).faces
+
+
+def _unplaced(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.zeros((len(points), 3))
 
 
 def _edges(pattern: Pattern, panel: str) -> list[str]:

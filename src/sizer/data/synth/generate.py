@@ -332,6 +332,10 @@ def _die_with(parent: int) -> None:
 
 def _start_worker(parent: int) -> None:
     _die_with(parent)
+    _one_thread_worker()
+
+
+def _one_thread_worker() -> None:
     # One core per worker: the simulator is single-threaded on the CPU and
     # the workers are the parallelism.
     os.environ["RAYON_NUM_THREADS"] = "1"
@@ -347,8 +351,11 @@ T = TypeVar("T")
 Made = tuple[str, float, str | None]  # sample id, wall time, why it failed (None: written)
 
 
-def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> Made:
-    root, entry, outfit, rules, device = job
+def _drape(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[Made, dict[str, Any] | None]:
+    """One sample's arrays (None when its simulation failed) and its record."""
+    _, entry, outfit, rules, device = job
+    if "body" not in _WORKER:  # a Ray worker: set up on its first task
+        _one_thread_worker()
     started = time.perf_counter()
     if rules.version == "1":
         arrays, _ = dress(_WORKER["body"], outfit, rules.settings, scan=rules.scans)
@@ -361,9 +368,26 @@ def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> Made:
             # Deterministic: the same seed fails the same way, so it is
             # logged once and left out rather than written half-draped.
             logger.warning("%s: left out, %s", entry.id, error)
-            return entry.id, time.perf_counter() - started, str(error)
-    write_sample(root, entry, arrays)
-    return entry.id, time.perf_counter() - started, None
+            return (entry.id, time.perf_counter() - started, str(error)), None
+    return (entry.id, time.perf_counter() - started, None), arrays
+
+
+def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> Made:
+    """Drape one sample and write it (in a worker process)."""
+    made, arrays = _drape(job)
+    if arrays is not None:
+        write_sample(job[0], job[1], arrays)
+    return made
+
+
+def _written(
+    root: Path, entries: dict[str, SampleEntry], item: tuple[Made, dict[str, Any] | None]
+) -> Made:
+    """A sample a Ray task draped, written here (atomically) by the driver."""
+    made, arrays = item
+    if arrays is not None:
+        write_sample(root, entries[made[0]], arrays)
+    return made
 
 
 def _log_timings(root: Path, results: Iterator[Made]) -> None:
@@ -388,6 +412,24 @@ def _progress(iterable: Iterator[T], total: int, desc: str = "draping") -> Itera
     yield from tqdm(iterable, total=total, desc=desc, unit="sample", smoothing=0.1)
 
 
+def _packed(
+    folder: str | os.PathLike[str] | None, preset: str, seed: int, version: str
+) -> set[str]:
+    """The ids held in the packs of `folder` (ValueError for a pack of
+    another plan: its ids would name other samples)."""
+    if folder is None:
+        return set()
+    from sizer.data.packing import packed_ids, read_pack
+
+    wanted = {"version": version, "preset": preset, "seed": seed}
+    for path in sorted(Path(folder).glob("*.pack")):
+        generator = read_pack(path).generator
+        found = {key: generator.get(key) for key in wanted}
+        if found != wanted:
+            raise ValueError(f"{path}: a pack of {found}, not of {wanted}")
+    return packed_ids(folder)
+
+
 def synthesize(
     out: str | os.PathLike[str],
     preset: str = "tiny",
@@ -395,6 +437,9 @@ def synthesize(
     workers: int = 1,
     shard: tuple[int, int] = (0, 1),
     device: str = "cpu",
+    packs: str | os.PathLike[str] | None = None,
+    stop_after: float | None = None,
+    ray: str | None = None,
 ) -> Manifest:
     """Generate (or finish generating) a synthetic dataset in `out`.
 
@@ -407,6 +452,15 @@ def synthesize(
             machines or runs can share the work.
         device: where generator v2 simulates: "cpu" or a CUDA device
             ("cuda", "cuda:0"); v1 always runs on the CPU.
+        packs: a folder of packs (`sizer.data.packing`): the samples they
+            hold (and the failed ones they list) count as done.
+        stop_after: minutes after which no new sample starts; those in
+            flight are finished and the manifest written, so a run can be
+            packed before its machine goes away.
+        ray: run the samples as tasks on a Ray cluster at this address
+            ("" for a local instance of `workers` CPUs; the `cluster`
+            extra), one task per sample, retried when its worker dies;
+            this process writes every result.
 
     Samples already in `out` are kept (a rerun resumes); each new one is
     written atomically. The manifest lists every finished sample of the
@@ -445,25 +499,41 @@ def synthesize(
     samples = plan(preset, seed, model)
     mine = [item for position, item in enumerate(samples) if position % count == index]
     failed = read_timings(root).failed
+    packed = _packed(packs, preset, seed, rules.version)
     todo = [
         (str(root), entry, outfit, rules, device)
         for entry, outfit in mine
-        if entry.id not in failed and not _is_complete(root / entry.file)
+        if entry.id not in failed and entry.id not in packed and not _is_complete(root / entry.file)
     ]
     logger.info(
-        "%s: %d samples in the plan, %d in this shard, %d to make (%d failed before)",
+        "%s: %d samples in the plan, %d in this shard, %d in packs, %d to make (%d failed before)",
         preset,
         len(samples),
         len(mine),
+        sum(entry.id in packed for entry, _ in mine),
         len(todo),
         sum(entry.id in failed for entry, _ in mine),
     )
     if todo:
-        # Always in fresh worker processes with one thread each, so that a
-        # sample is the same bytes whatever the worker count (threaded float
-        # sums differ in the last bit, and the simulation amplifies that).
-        made = imap_unordered(_make, todo, workers, _start_worker)
+        deadline = None if stop_after is None else time.monotonic() + 60.0 * stop_after
+
+        def stop() -> bool:
+            return deadline is not None and time.monotonic() > deadline
+
+        if ray is not None:
+            from sizer.data.synth.cluster import ray_imap
+
+            draped = ray_imap(_drape, todo, address=ray or None, cpus=workers, stop=stop)
+            entries = {job[1].id: job[1] for job in todo}
+            made: Iterator[Made] = (_written(root, entries, item) for item in draped)
+        else:
+            # Always in fresh worker processes with one thread each, so that a
+            # sample is the same bytes whatever the worker count (threaded float
+            # sums differ in the last bit, and the simulation amplifies that).
+            made = imap_unordered(_make, todo, workers, _start_worker, stop)
         _log_timings(root, _progress(made, len(todo)))
+        if stop():
+            logger.info("%s: stopped after %.0f minutes", root, stop_after)
     from sizer.garments.template import body_fingerprint
 
     generator = {

@@ -17,6 +17,7 @@ import logging
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -35,16 +36,16 @@ from sizer.data.synth.sewn import register_to_template, registration_stamp
 from sizer.data.synth.workers import imap_unordered
 from sizer.garments import garment_vertices, template
 
-__all__ = ["register_dataset"]
+__all__ = ["register_dataset", "register_stale"]
 
 logger = logging.getLogger(__name__)
 
 
-def _register(job: tuple[str, SampleEntry]) -> tuple[str, int]:
-    """Register one sample's stale garments again; (its id, how many)."""
-    root, entry = job
-    model = default_body()
-    arrays = read_sample(root, entry, verify=False)
+def register_stale(arrays: dict[str, Any], model: Any) -> int:
+    """Register again, in place, each garment of a sample's arrays whose
+    stats do not carry the current `registration_stamp` (its
+    `garment/<class>` and the stats' registration fields); returns how
+    many. The sample must store its drapes (`raw/<class>/...`)."""
     stats = json.loads(str(arrays["stats"]))
     betas = torch.from_numpy(np.asarray(arrays["betas"]))[None].to(model.template.dtype)
     pose = torch.from_numpy(np.asarray(arrays["pose"]))[None].to(model.template.dtype)
@@ -68,6 +69,15 @@ def _register(job: tuple[str, SampleEntry]) -> tuple[str, int]:
         redone += 1
     if redone:
         arrays["stats"] = np.array(json.dumps(stats))
+    return redone
+
+
+def _register(job: tuple[str, SampleEntry]) -> tuple[str, int]:
+    """Register one sample's stale garments again; (its id, how many)."""
+    root, entry = job
+    arrays = read_sample(root, entry, verify=False)
+    redone = register_stale(arrays, default_body())
+    if redone:
         write_sample(root, entry, {key: value for key, value in arrays.items() if key != "meta"})
     return entry.id, redone
 

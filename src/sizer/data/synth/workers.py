@@ -50,11 +50,13 @@ def imap_unordered(
     jobs: Sequence[Job],
     workers: int,
     initializer: Callable[[int], None],
+    stop: Callable[[], bool] | None = None,
 ) -> Iterator[Result]:
     """`function(job)` for every job in `workers` spawned processes, each
     result as soon as it is ready. `function` and `initializer` must be
     importable module-level functions; a worker's exception is re-raised
-    here, and a worker that dies is a RuntimeError."""
+    here, and a worker that dies is a RuntimeError. Once `stop()` is true
+    no new job starts: the jobs in flight finish and the rest are left."""
     context = multiprocessing.get_context("spawn")
     pending = iter(jobs)
     processes: dict[Connection, Any] = {}
@@ -83,7 +85,7 @@ def imap_unordered(
                 if not ok:
                     raise value
                 yield value
-                job = next(pending, None)
+                job = None if stop is not None and stop() else next(pending, None)
                 connection.send(job)  # None ends that worker
                 if job is None:
                     busy.discard(connection)
