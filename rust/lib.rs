@@ -1,6 +1,6 @@
 //! The Rust core of `sizer`: mesh IO, closest points and signed distance over
 //! a BVH, nearest neighbours and components of point sets, mesh measures,
-//! gather-sum and mesh-graph geodesics.
+//! gather-sum, mesh-graph geodesics and the mesh prediction of dataset packs.
 //!
 //! Everything here is plain Rust over slices so that `cargo test` and the
 //! Criterion benches build without Python; `py/` (feature `python`) is the
@@ -14,6 +14,7 @@ pub mod io;
 pub mod measures;
 pub mod mesh;
 pub mod points;
+pub mod predict;
 pub mod shapes;
 pub mod triangle;
 

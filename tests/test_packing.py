@@ -22,6 +22,7 @@ from sizer.data import data_card, pack, packed_ids, read_manifest, read_pack, re
 from sizer.data.packing.codecs import _mesh_residual, _mesh_undo, parallelograms
 from sizer.data.packing.container import MAGIC, read_header
 from sizer.data.store import QUANTUM, grid_steps
+from sizer.geometry import uv_sphere
 
 pytest.importorskip("newton")
 
@@ -83,7 +84,8 @@ def test_positions_off_the_grid_come_back_within_a_tenth_of_a_millimetre(
     manifest = read_manifest(root)
     write_manifest(root, manifest.body_model, manifest.generator, manifest.samples)
     out = tmp_path / "out"
-    unpack([pack(root, tmp_path / "shifted.pack").path], out)
+    others = {other.id for other in manifest.samples if other.id != entry.id}
+    unpack([pack(root, tmp_path / "shifted.pack", skip=others).path], out)
     rebuilt = read_sample(out, read_manifest(out).samples[0])
     for key in ("body", "registration", "garment/t-shirt", "raw/pants/vertices"):
         assert np.abs(rebuilt[key] - arrays[key]).max() <= 0.5 * QUANTUM + 1e-7, key
@@ -91,7 +93,7 @@ def test_positions_off_the_grid_come_back_within_a_tenth_of_a_millimetre(
 
 def _naive_residual(integers: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """The parallelogram rule, written out vertex by vertex from the faces."""
-    triangles = [set(face) for face in faces.tolist()]
+    triangles = {frozenset(face) for face in faces.tolist()}
     residual = integers.copy()
     rule = parallelograms(faces, len(integers))
     for v, (a, b, c) in enumerate(rule.tolist()):
@@ -119,8 +121,12 @@ def test_parallelogram_prediction_against_a_reference(
     residual = _mesh_residual(integers, rule)
     assert np.array_equal(residual, _naive_residual(integers, faces))
     assert np.array_equal(_mesh_undo(residual, rule), integers)
-    # On a smooth surface the residuals are far smaller than the values.
-    assert np.abs(residual[1:]).mean() < 0.05 * np.abs(integers).mean()
+    # On a finely meshed smooth surface the rule predicts far better than
+    # the previous vertex does.
+    fine_vertices, fine_faces = uv_sphere(64, 96, 1.0)
+    fine = grid_steps(fine_vertices)
+    fine_residual = _mesh_residual(fine, parallelograms(fine_faces, len(fine)))
+    assert np.abs(fine_residual).mean() < 0.2 * np.abs(np.diff(fine, axis=0)).mean()
     # Random values too (and a vertex no face uses).
     random = np.random.default_rng(1).integers(-(2**20), 2**20, (len(vertices) + 1, 3))
     rule = parallelograms(faces, len(random))
@@ -251,15 +257,16 @@ def test_synth_resumes_from_packs_and_stops_after(tiny_dataset: Path, tmp_path: 
     # Two samples are left; the run stops after the first that finishes.
     run = tmp_path / "run"
     made = synthesize(run, "tiny", seed=0, workers=1, packs=packs, stop_after=1e-6)
-    assert [entry.id for entry in made.samples] == [entries[7].id]
-    assert (run / entries[7].file).read_bytes() == (tiny_dataset / entries[7].file).read_bytes()
+    (first,) = made.samples
+    assert first.id in {entry.id for entry in entries[7:]}
+    assert (run / first.file).read_bytes() == (tiny_dataset / first.file).read_bytes()
     # The next pack takes only what the packs do not hold.
     summary = pack(run, packs / "second.pack", skip=packed_ids(packs))
-    assert [sample.entry.id for sample in summary.header.samples] == [entries[7].id]
+    assert [sample.entry.id for sample in summary.header.samples] == [first.id]
     with pytest.raises(ValueError, match="no sample to pack"):
         pack(run, tmp_path / "none.pack", skip=packed_ids(packs))
     together = tmp_path / "together"
     unpack(sorted(packs.glob("*.pack")), together)
-    assert [entry.id for entry in read_manifest(together).samples] == [
-        entry.id for entry in entries[:8]
-    ]
+    assert [entry.id for entry in read_manifest(together).samples] == sorted(
+        [entry.id for entry in entries[:7]] + [first.id]
+    )

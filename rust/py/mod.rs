@@ -9,6 +9,7 @@ mod graph;
 mod io;
 mod measures;
 mod points;
+mod predict;
 mod shapes;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -125,6 +126,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(graph::mesh_edges, m)?)?;
     m.add_function(wrap_pyfunction!(graph::geodesic_distances, m)?)?;
     m.add_function(wrap_pyfunction!(graph::geodesic_knn, m)?)?;
+    m.add_function(wrap_pyfunction!(predict::parallelogram_undo, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::uv_sphere, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::body_like, m)?)?;
     m.add_function(wrap_pyfunction!(shapes::num_threads, m)?)?;

@@ -57,7 +57,7 @@ def _pack(args: argparse.Namespace) -> int:
     from sizer.data import pack, packed_ids
 
     skip = packed_ids(args.skip_packed) if args.skip_packed is not None else set()
-    summary = pack(args.dir, args.output, skip=skip, commit=args.commit)
+    summary = pack(args.dir, args.output, skip=skip, commit=args.commit, workers=args.workers)
     header = summary.header
     print(
         f"{len(header.samples)} samples ({len(header.failed)} failed) in {summary.path}: "
@@ -267,6 +267,9 @@ def add_commands(commands: Any) -> None:
     )
     packer.add_argument(
         "--commit", help="the generator commit to record (default: this checkout's)"
+    )
+    packer.add_argument(
+        "--workers", type=integer(1), default=1, help="worker processes (default 1)"
     )
     packer.set_defaults(run=_pack)
     unpacker = data_commands.add_parser(

@@ -102,7 +102,7 @@ def packed_ids(folder: str | os.PathLike[str]) -> set[str]:
 
 def read_pack(path: str | os.PathLike[str]) -> PackHeader:
     """The validated header of a pack: what it holds and where from."""
-    return read_header(path)[0]
+    return read_header(Path(path))[0]
 
 
 def pack(
@@ -110,17 +110,23 @@ def pack(
     out: str | os.PathLike[str],
     skip: set[str] | None = None,
     commit: str | None = None,
+    workers: int = 1,
 ) -> PackSummary:
     """Write the finished samples of the dataset in `root` (with the
     failed ones its `timings.jsonl` names) into the pack `out`, leaving
-    out the ids in `skip` (e.g. `packed_ids` of the packs made before).
+    out the ids in `skip` (e.g. `packed_ids` of the packs made before),
+    coding the samples in `workers` processes.
 
     Raises:
         ValueError: `root` is not a dataset, a sample cannot be read, or
             there is nothing to pack.
     """
     from sizer.body import default_body
+    from sizer.data.synth.generate import _start_worker
+    from sizer.data.synth.workers import imap_unordered
 
+    if workers < 1:
+        raise ValueError(f"workers: expected at least 1, got {workers}")
     root, out = Path(root), Path(out)
     manifest = read_manifest(root)
     skip = skip or set()
@@ -134,21 +140,22 @@ def pack(
     }
     if not entries and not failed:
         raise ValueError(f"{root}: no sample to pack (all {len(skip)} skipped or none finished)")
-    body = default_body()
-    predictor = Predictor(body, _spacing(manifest.generator))
-    records = []
-    for entry in _progress(entries, "packing"):
-        arrays = read_sample(root, entry)
-        # The generator draws a scan-like mesh from the sample's seed + 1.
-        scan_seed = entry.seed + 1 if "scan/vertices" in arrays else None
-        coded, payload = encode_arrays(arrays, predictor, entry.seed, scan_seed)
-        records.append((entry, timings.seconds.get(entry.id), coded, payload))
+    jobs = [(str(root), entry, _spacing(manifest.generator)) for entry in entries]
+    if workers == 1 or len(jobs) < 2:
+        coded: Iterator[tuple[SampleEntry, list[Any], bytes]] = map(_encode, jobs)
+    else:
+        coded = imap_unordered(_encode, jobs, workers, _start_worker)
+    by_id = {
+        entry.id: (records, payload)
+        for entry, records, payload in _progress(coded, len(jobs), "packing")
+    }
+    records = [(entry, timings.seconds.get(entry.id), *by_id[entry.id]) for entry in entries]
     source = {"sizer": _version(), "commit": commit if commit is not None else _commit()}
     header = PackHeader(
         manifest.body_model,
         manifest.generator,
         source,
-        _templates(body, entries),
+        _templates(default_body(), entries),
         failed=failed,
     )
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -161,16 +168,35 @@ def pack(
     return PackSummary(out, written, size)
 
 
+# Each process's predictors, by sewing spacing: their mesh rules are made
+# once, not per sample.
+_PREDICTORS: dict[float | None, Predictor] = {}
+
+
+def _encode(job: tuple[str, SampleEntry, float | None]) -> tuple[SampleEntry, list[Any], bytes]:
+    """One sample of a dataset, coded (in a worker process, or this one)."""
+    from sizer.body import default_body
+
+    root, entry, spacing = job
+    if spacing not in _PREDICTORS:
+        _PREDICTORS[spacing] = Predictor(default_body(), spacing)
+    arrays = read_sample(root, entry)
+    # The generator draws a scan-like mesh from the sample's seed + 1.
+    scan_seed = entry.seed + 1 if "scan/vertices" in arrays else None
+    records, payload = encode_arrays(arrays, _PREDICTORS[spacing], entry.seed, scan_seed)
+    return entry, records, payload
+
+
 def _version() -> str:
     from sizer import __version__
 
     return __version__
 
 
-def _progress(items: list[Any], desc: str) -> Iterator[Any]:
+def _progress(items: Iterable[Any], total: int, desc: str) -> Iterator[Any]:
     from sizer.data.synth.generate import _progress as progress
 
-    yield from progress(iter(items), len(items), desc)
+    yield from progress(iter(items), total, desc)
 
 
 def _same_plan(headers: list[tuple[Path, PackHeader]], existing: Manifest | None) -> None:
@@ -186,11 +212,6 @@ def _same_plan(headers: list[tuple[Path, PackHeader]], existing: Manifest | None
                 f"{path}: samples of another plan ({found}, body {header.body_model}) than "
                 f"{wanted}, body {body_model}; unpack it into another directory"
             )
-
-
-# Each unpacking process's predictors, by sewing spacing: their mesh rules
-# are made once, not per sample.
-_PREDICTORS: dict[float | None, Predictor] = {}
 
 
 def _decode(job: tuple[str, int, PackedSample, PackHeader, str]) -> str:
@@ -283,7 +304,7 @@ def unpack(
             done: Iterator[str] = map(_decode, tasks)
         else:
             done = imap_unordered(_decode, tasks, workers, _start_worker)
-        for _ in _progress_iter(done, len(tasks)):
+        for _ in _progress(done, len(tasks), "unpacking"):
             pass
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -300,12 +321,6 @@ def unpack(
     generator = existing.generator if existing else first.generator
     entries = (existing.samples if existing else []) + [sample.entry for _, _, sample, _ in jobs]
     return write_manifest(out, body_model, generator, entries)
-
-
-def _progress_iter(items: Iterator[str], total: int) -> Iterator[str]:
-    from sizer.data.synth.generate import _progress as progress
-
-    yield from progress(items, total, "unpacking")
 
 
 def _append_timings(

@@ -72,24 +72,48 @@ def parallelograms(faces: NDArray[np.integer[Any]], count: int) -> NDArray[np.in
     """How each of `count` vertices is predicted from vertices before it,
     (count, 3): `(a, b, c)` for `a + b - c` (v's triangle `a b v` shares
     the edge `a b` with a triangle `a b c`, all before v); `(a, -1, -1)`
-    for an earlier neighbour `a`; `(-1, -1, -1)` for none (the previous
-    vertex then, or zero for the first)."""
-    faces = np.asarray(faces, dtype=np.int64)
-    opposite: dict[tuple[int, int], list[int]] = {}
-    for i, j, k in faces.tolist():
-        for u, w, o in ((i, j, k), (j, k, i), (k, i, j)):
-            opposite.setdefault((u, w) if u < w else (w, u), []).append(o)
+    for its latest earlier neighbour `a`; `(-1, -1, -1)` for none (the
+    previous vertex then, or zero for the first). Where a vertex has
+    several parallelograms, the one of its first triangle (in face order)
+    counts."""
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     rule = np.full((count, 3), -1, dtype=np.int64)
-    for (u, w), corners in opposite.items():
-        if rule[w, 0] < 0:  # u < w: an earlier neighbour of w
-            rule[w, 0] = u
-        for v in corners:
-            if w < v and rule[v, 2] < 0:
-                earlier = [c for c in corners if c < v and c != v]
-                if earlier:
-                    rule[v] = (u, w, earlier[0])
-                elif rule[v, 0] < 0:
-                    rule[v, 0] = w
+    if len(faces) == 0:
+        return rule
+    if faces.min() < 0 or faces.max() >= count:
+        raise ValueError(f"faces name vertices outside 0..{count - 1}")
+    # One entry per corner: the corner and the edge opposite it.
+    corner = faces.T.ravel()  # (3F,): every face's first corners, then seconds, thirds
+    first = np.roll(faces, -1, axis=1).T.ravel()
+    second = np.roll(faces, -2, axis=1).T.ravel()
+    low, high = np.minimum(first, second), np.maximum(first, second)
+    face_order = np.tile(np.arange(len(faces)), 3)
+    # Entries of one edge next to each other, by face order within it; an
+    # entry's mate is its neighbour in that order (the other triangle on a
+    # manifold edge).
+    order = np.lexsort((face_order, high, low))
+    same_next = (low[order][1:] == low[order][:-1]) & (high[order][1:] == high[order][:-1])
+    mate = np.full(len(corner), -1, dtype=np.int64)
+    mate[order[:-1][same_next]] = order[1:][same_next]
+    before = np.full(len(corner), -1, dtype=np.int64)
+    before[order[1:][same_next]] = order[:-1][same_next]
+    mate = np.where(mate >= 0, mate, before)
+    # A parallelogram for `corner`: its edge and its mate's corner all before it.
+    valid = (mate >= 0) & (high < corner)
+    valid[valid] = corner[mate[valid]] < corner[valid]
+    candidates = np.flatnonzero(valid)
+    candidates = candidates[np.lexsort((face_order[candidates], corner[candidates]))]
+    vertices, firsts = np.unique(corner[candidates], return_index=True)
+    chosen = candidates[firsts]
+    rule[vertices] = np.stack([low[chosen], high[chosen], corner[mate[chosen]]], axis=1)
+    # Otherwise the latest earlier neighbour.
+    ends = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    ends = np.concatenate([ends, ends[:, ::-1]])
+    earlier = ends[ends[:, 1] < ends[:, 0]]
+    latest = np.full(count, -1, dtype=np.int64)
+    np.maximum.at(latest, earlier[:, 0], earlier[:, 1])
+    alone = rule[:, 2] < 0
+    rule[alone, 0] = latest[alone]
     return rule
 
 
@@ -108,18 +132,14 @@ def _mesh_residual(integers: NDArray[np.int64], rule: NDArray[np.int64]) -> NDAr
 
 
 def _mesh_undo(residual: NDArray[np.int64], rule: NDArray[np.int64]) -> NDArray[np.int64]:
-    """The integers whose `_mesh_residual` is `residual` (vertex by vertex:
-    each prediction needs the vertices before it)."""
-    values = residual.tolist()
-    for v, (a, b, c) in enumerate(rule.tolist()):
-        row = values[v]
-        if c >= 0:
-            pa, pb, pc = values[a], values[b], values[c]
-            values[v] = [row[k] + pa[k] + pb[k] - pc[k] for k in range(3)]
-        elif a >= 0 or v > 0:
-            prior = values[a if a >= 0 else v - 1]
-            values[v] = [row[k] + prior[k] for k in range(3)]
-    return np.asarray(values, dtype=np.int64).reshape(residual.shape)
+    """The integers whose `_mesh_residual` is `residual` (vertex by vertex,
+    each prediction needing the vertices before it: in the Rust core)."""
+    from sizer._core import parallelogram_undo
+
+    values: NDArray[np.int64] = parallelogram_undo(
+        np.ascontiguousarray(residual, dtype=np.int64), np.ascontiguousarray(rule, dtype=np.int64)
+    )
+    return values
 
 
 def _planes(integers: NDArray[np.int64]) -> bytes:
@@ -239,25 +259,30 @@ class Predictor:
 
         return scan_like(registration, self.body.faces.cpu().numpy(), seed=seed)
 
+    def _faces(self, name: str) -> NDArray[np.int64]:
+        """The body's faces ("body") or class template's ("garment/<class>")."""
+        if name == "body":
+            faces: NDArray[np.int64] = self.body.faces.cpu().numpy().astype(np.int64)
+            return faces
+        from sizer.garments import template
+
+        return np.asarray(template(name.removeprefix("garment/"), self.body).faces, np.int64)
+
     def rule(self, key: str, arrays: dict[str, NDArray[Any]], count: int) -> NDArray[np.int64]:
         """The mesh prediction rule (`parallelograms`) of array `key`, over
         the faces its vertices have: the body's, the class template's, or
         the sample's own stored `.../faces` (decoded before it)."""
         if key in ("body", "registration"):
-            name, faces = "body", lambda: self.body.faces.cpu().numpy()
+            name = "body"
         elif key.startswith("garment/"):
-            from sizer.garments import template
-
-            garment = key.removeprefix("garment/")
             name = key
-            faces = lambda: template(garment, self.body).faces  # noqa: E731
         else:
             faces_key = key.removesuffix("/vertices") + "/faces"
             if not key.endswith("/vertices") or faces_key not in arrays:
                 return np.full((count, 3), -1, dtype=np.int64)
             return parallelograms(arrays[faces_key], count)
         if name not in self._rules:
-            self._rules[name] = parallelograms(faces(), count)
+            self._rules[name] = parallelograms(self._faces(name), count)
         rule = self._rules[name]
         if len(rule) != count:
             raise ValueError(f"array {key!r}: {count} vertices, its mesh has {len(rule)}")

@@ -171,7 +171,10 @@ def read_header(path: str | Path) -> tuple[PackHeader, int]:
     size = path.stat().st_size
     with open(path, "rb") as handle:
         start = handle.read(_START)
-        _expect(len(start) == _START and start.startswith(MAGIC), path, "not a sizer pack")
+        _expect(
+            bool(start) and start[: len(MAGIC)] == MAGIC[: len(start)], path, "not a sizer pack"
+        )
+        _expect(len(start) == _START, path, f"truncated or malformed pack ({size} bytes)")
         version, length = _PREFIX.unpack_from(start, len(MAGIC))
         _expect(version == VERSION, path, f"pack format version {version}, expected {VERSION}")
         _expect(
