@@ -40,7 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         status: int = args.run(args)
-    except (ValueError, OSError) as error:
+    except (ValueError, OSError, ImportError) as error:
+        # An ImportError here is a missing extra; its message says which.
         print(f"sizer {args.command}: error: {error}", file=sys.stderr)
         return 2
     return status
