@@ -22,6 +22,7 @@ __all__ = [
     "mesh_components",
     "mesh_edges",
     "num_threads",
+    "parallelogram_undo",
     "save_mesh",
     "signed_distances_batched",
     "surface_area",
