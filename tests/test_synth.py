@@ -119,11 +119,13 @@ def test_registration_lies_on_the_outer_surface(
         # The garments in template topology lie on the draped garments.
         for name in item["garments"]:
             on_drape = MeshBVH(raw[f"raw/{name}/vertices"], raw[f"raw/{name}/faces"])
-            assert on_drape.closest_points(item["garments"][name].numpy()).distances.max() < 1e-4
+            # Both on the dataset's 0.1 mm grid: each point within half a step
+            # per coordinate of where it was, so up to 0.17 mm apart.
+            assert on_drape.closest_points(item["garments"][name].numpy()).distances.max() < 2e-4
         nearest = np.min(
             [MeshBVH(v, f).closest_points(registration).distances for v, f in surfaces], axis=0
         )
-        assert nearest.max() < 1e-4
+        assert nearest.max() < 2e-4
         # Covered skin moved: the registration is not the body under the clothes.
         assert np.linalg.norm(registration - item["body"].numpy(), axis=1).max() > 0.005
 

@@ -308,9 +308,17 @@ def test_two_ddp_processes_equal_one(tiny_dataset: Path, tmp_path: Path) -> None
     # The same samples in every step, split over two ranks whose gradients
     # DDP averages: the same updates up to float summation order. Adam
     # divides by the gradient's scale, so where a gradient is near zero that
-    # order shows (one weight of 476,700 was 1.5e-6 off).
+    # order shows: one weight of 476,700 was 1.5e-6 off, and on other data one
+    # of 238,350 a whole step (8.8e-4: a near-zero gradient's sign flipped).
+    # So: all but one in 10,000 weights close, none off by more than a few
+    # of Adam's steps (each at most the learning rate).
+    off, count = 0, 0
     for name, value in one["model"].items():
-        torch.testing.assert_close(two["model"][name], value, atol=1e-5, rtol=1e-4)
+        close = torch.isclose(two["model"][name], value, atol=1e-5, rtol=1e-4)
+        off += int((~close).sum())
+        count += close.numel()
+        assert (two["model"][name] - value).abs().max() < 1e-2, name
+    assert off <= count // 10_000
     assert two["metrics"][0]["loss"] == pytest.approx(one["metrics"][0]["loss"], rel=1e-5)
 
 
