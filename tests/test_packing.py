@@ -19,8 +19,10 @@ import numpy as np
 import pytest
 
 from sizer.data import data_card, pack, packed_ids, read_manifest, read_pack, read_sample, unpack
-from sizer.data.packing.codecs import _mesh_residual, _mesh_undo, parallelograms
 from sizer.data.packing.container import MAGIC, read_header
+from sizer.data.packing.predict import mesh_residual as _mesh_residual
+from sizer.data.packing.predict import mesh_undo as _mesh_undo
+from sizer.data.packing.predict import parallelograms
 from sizer.data.store import QUANTUM, grid_steps
 from sizer.geometry import uv_sphere
 

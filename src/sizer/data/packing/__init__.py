@@ -9,7 +9,7 @@ later change of a class template is registered again from the pack
 Positions are stored to `sizer.data.store.QUANTUM` (0.1 mm: a rebuilt
 sample is within 0.05 mm of its original, and equal to it where the
 generator wrote it on that grid, as generator v2 does) as residuals of a prediction
-(`sizer.data.packing.codecs`); a sewn garment's faces and a scan-like mesh
+(`sizer.data.packing.predict`, `codecs`); a sewn garment's faces and a scan-like mesh
 are rebuilt by their recipes. The file layout and what reading it checks:
 `sizer.data.packing.container`.
 """
@@ -28,9 +28,10 @@ from pathlib import Path
 from typing import Any
 
 from sizer._atomic import replacing
-from sizer.data.packing.codecs import Predictor, decode_arrays, encode_arrays
+from sizer.data.packing.codecs import decode_arrays, encode_arrays
 from sizer.data.packing.container import PackedSample, PackHeader, read_header, read_record
 from sizer.data.packing.container import write_pack as _write_pack
+from sizer.data.packing.predict import Predictor
 from sizer.data.store import (
     Manifest,
     SampleEntry,
