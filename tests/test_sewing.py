@@ -10,6 +10,7 @@ import pytest
 from sizer.data.synth.sewing import (
     Guide,
     SimulationFailedError,
+    SimulationOverBudgetError,
     _guide,
     _Watch,
     push_out,
@@ -236,7 +237,8 @@ def test_a_blow_up_or_overrun_elsewhere_is_a_failure() -> None:
         SimulationFailedError, match=r"non-finite positions in the settling phase \(step 2\)"
     ):
         watch.checked(scene, 0.01, "settling", 2)
-    with pytest.raises(SimulationFailedError, match="over the 0 s budget in the closing phase"):
+    # A subclass: callers that only know failures still catch it.
+    with pytest.raises(SimulationOverBudgetError, match="over the 0 s budget in the closing phase"):
         _Watch(0.0).checked(_BlowingUpScene(4, blows_up=0), 0.01, "closing", 1)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import shutil
 import subprocess
 import sys
@@ -191,8 +192,9 @@ def test_a_failed_sample_is_logged_left_out_and_not_retried(
     monkeypatch.setattr(generate, "dress_sewn", blow_up)
     monkeypatch.setitem(generate._WORKER, "body", model)
     made = generate._make((str(tmp_path), failing, outfit, PRESETS["tiny"], "cpu"))
-    assert made[0] == failing.id
-    assert made[2] == "non-finite positions in the settling phase (step 3)"
+    assert made.id == failing.id
+    assert made.failed == "non-finite positions in the settling phase (step 3)"
+    assert made.unfinished is None
     assert not (tmp_path / failing.file).exists()
     generate._log_timings(tmp_path, iter([made]))
     # A rerun has the other eight to copy and does not try the failed one
@@ -206,8 +208,48 @@ def test_a_failed_sample_is_logged_left_out_and_not_retried(
         e.id for e in entries if e is not failing
     ]
     card = data_card(tmp_path)
-    assert card.failed == {failing.id: made[2]}
+    assert card.failed == {failing.id: made.failed}
     assert f"failed: 1 ({failing.id}: non-finite" in card.to_markdown()
+
+
+def test_a_sample_over_its_time_budget_is_left_for_the_next_run(
+    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    from sizer.data.store import read_timings
+    from sizer.data.synth import SimulationOverBudgetError, generate
+
+    entries = read_manifest(tiny).samples
+    slow = entries[4]
+    model = body.load("default")
+    _, outfit = plan("tiny", 0, model)[4]
+
+    def overrun(*args: Any, **kwargs: Any) -> None:
+        raise SimulationOverBudgetError("over the 600 s budget in the closing phase (step 40)")
+
+    monkeypatch.setattr(generate, "dress_sewn", overrun)
+    monkeypatch.setitem(generate._WORKER, "body", model)
+    with caplog.at_level(logging.WARNING, logger="sizer.data.synth.generate"):
+        made = generate._make((str(tmp_path), slow, outfit, PRESETS["tiny"], "cpu"))
+    assert made.id == slow.id
+    assert made.failed is None
+    assert "600 s budget" in str(made.unfinished)
+    assert "the next run remakes it" in caplog.text
+    assert not (tmp_path / slow.file).exists()
+    # Machine load is no property of the sample: nothing is logged, so it is
+    # neither failed on the card nor skipped by the next run.
+    generate._log_timings(tmp_path, iter([made]))
+    assert read_timings(tmp_path).failed == {}
+    assert read_timings(tmp_path).seconds == {}
+    (tmp_path / "samples").mkdir()
+    for entry in entries:
+        if entry is not slow:
+            shutil.copy(tiny / entry.file, tmp_path / entry.file)
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="sizer.data.synth.generate"):
+        synthesize(tmp_path, "tiny", seed=0, workers=1, stop_after=0.0)  # starts nothing
+    assert "1 to make (0 failed before)" in caplog.text
+    assert slow.id not in {e.id for e in read_manifest(tmp_path).samples}
+    assert data_card(tmp_path).failed == {}
 
 
 def test_damaged_files_are_remade_or_named_never_a_traceback(

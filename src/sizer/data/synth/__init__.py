@@ -16,6 +16,7 @@ from sizer.data.synth.sewing import (
     SewingResult,
     SewingSettings,
     SimulationFailedError,
+    SimulationOverBudgetError,
     simulate_sewing,
 )
 from sizer.data.synth.sewn import SewnGarmentStats, dress_sewn
@@ -38,6 +39,7 @@ __all__ = [
     "SewingSettings",
     "SewnGarmentStats",
     "SimulationFailedError",
+    "SimulationOverBudgetError",
     "drape",
     "draw_cloth",
     "dress",

@@ -27,7 +27,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -43,7 +43,12 @@ from sizer.data.store import (
 )
 from sizer.data.synth.drape import FAST, DrapeSettings
 from sizer.data.synth.outfit import Outfit, dress
-from sizer.data.synth.sewing import SEWING, SewingSettings, SimulationFailedError
+from sizer.data.synth.sewing import (
+    SEWING,
+    SewingSettings,
+    SimulationFailedError,
+    SimulationOverBudgetError,
+)
 from sizer.data.synth.sewn import dress_sewn
 from sizer.data.synth.workers import imap_unordered
 from sizer.garments import GARMENT_CLASSES, spec
@@ -348,7 +353,15 @@ def _one_thread_worker() -> None:
 
 
 T = TypeVar("T")
-Made = tuple[str, float, str | None]  # sample id, wall time, why it failed (None: written)
+
+
+class Made(NamedTuple):
+    """What became of one sample of the plan."""
+
+    id: str
+    seconds: float  # wall time
+    failed: str | None = None  # why its simulation failed (deterministic: not retried)
+    unfinished: str | None = None  # why it stopped short (machine load: the next run remakes it)
 
 
 def _drape(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[Made, dict[str, Any] | None]:
@@ -364,12 +377,17 @@ def _drape(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[Made, dic
             arrays, _ = dress_sewn(
                 _WORKER["body"], outfit, rules.sewing, scan=rules.scans, device=device
             )
+        except SimulationOverBudgetError as error:
+            # Wall time depends on what else the machine runs, so this says
+            # nothing about the sample: it stays unlogged and a rerun tries it.
+            logger.warning("%s: not finished, %s; the next run remakes it", entry.id, error)
+            return Made(entry.id, time.perf_counter() - started, unfinished=str(error)), None
         except SimulationFailedError as error:
             # Deterministic: the same seed fails the same way, so it is
             # logged once and left out rather than written half-draped.
             logger.warning("%s: left out, %s", entry.id, error)
-            return (entry.id, time.perf_counter() - started, str(error)), None
-    return (entry.id, time.perf_counter() - started, None), arrays
+            return Made(entry.id, time.perf_counter() - started, failed=str(error)), None
+    return Made(entry.id, time.perf_counter() - started), arrays
 
 
 def _make(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> Made:
@@ -386,19 +404,22 @@ def _written(
     """A sample a Ray task draped, written here (atomically) by the driver."""
     made, arrays = item
     if arrays is not None:
-        write_sample(root, entries[made[0]], arrays)
+        write_sample(root, entries[made.id], arrays)
     return made
 
 
 def _log_timings(root: Path, results: Iterator[Made]) -> None:
     """Append each sample's wall time (and why it failed, if it did) to
     `timings.jsonl` (`sizer.data.store.read_timings`; kept outside the
-    checksummed samples; the data card reads it)."""
+    checksummed samples; the data card reads it). An unfinished sample is
+    not logged: it is neither made nor failed."""
     with open(root / "timings.jsonl", "a") as log:
-        for sample_id, seconds, failed in results:
-            record: dict[str, Any] = {"id": sample_id, "seconds": round(seconds, 3)}
-            if failed is not None:
-                record["failed"] = failed
+        for made in results:
+            if made.unfinished is not None:
+                continue
+            record: dict[str, Any] = {"id": made.id, "seconds": round(made.seconds, 3)}
+            if made.failed is not None:
+                record["failed"] = made.failed
             log.write(json.dumps(record) + "\n")
             log.flush()
 
@@ -467,7 +488,9 @@ def synthesize(
     plan, whichever run made it. A sample whose simulation blew up
     (`SimulationFailedError`) is logged as failed in `timings.jsonl` and not
     tried again by a rerun (it is deterministic); delete its line there to
-    retry it after changing the generator.
+    retry it after changing the generator. A garment over its wall-time
+    budget (`SimulationOverBudgetError`: a loaded machine) is not logged, so
+    a rerun tries its sample again.
     """
     from sizer import body
 

@@ -25,9 +25,12 @@ positions (seen once, on the last steps of pushing a hood back on an XL
 hoodie), and every step after that crawls, because the cloth's
 self-collision tree then overlaps everything (minutes per step). Every
 step is therefore checked: a hood push that goes bad is let go from its
-last finite state, and any other blow-up, or a garment over its wall-time
-budget, raises `SimulationFailedError` so the generator records the sample
-as failed instead of hanging or writing garbage.
+last finite state, and any other blow-up raises `SimulationFailedError`
+so the generator records the sample as failed instead of hanging or
+writing garbage. A garment over its wall-time budget raises
+`SimulationOverBudgetError` instead: wall time depends on the machine's
+load, not only on the seed, so the generator leaves such a sample for the
+next run rather than recording it as failed.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ __all__ = [
     "SewingResult",
     "SewingSettings",
     "SimulationFailedError",
+    "SimulationOverBudgetError",
     "push_out",
     "simulate_sewing",
     "step_out",
@@ -142,6 +146,11 @@ def _turned(
 class SimulationFailedError(RuntimeError):
     """The cloth simulation blew up (non-finite positions) or ran over its
     wall-time budget; the garment has no usable drape."""
+
+
+class SimulationOverBudgetError(SimulationFailedError):
+    """The garment ran over its wall-time budget: on a busy machine the same
+    seed may finish in time, so this is not a property of the sample."""
 
 
 @dataclass(frozen=True)
@@ -277,7 +286,7 @@ class _Watch:
         """One step; False when it left non-finite positions."""
         scene.step(dt)
         if time.perf_counter() - self.started > self.max_seconds:
-            raise SimulationFailedError(
+            raise SimulationOverBudgetError(
                 f"over the {self.max_seconds:.0f} s budget in the {phase} phase (step {step})"
             )
         return bool(np.isfinite(_positions(scene)).all())
