@@ -200,11 +200,45 @@ def registration_figure(seed: int = 4) -> None:
         (OUT / "registration.png").write_bytes((Path(folder) / "registration.png").read_bytes())
 
 
+def real_scans_figure(seed: int = 0) -> None:
+    """Two captures as real scans come, registered and drawn by `sizer
+    register`'s writer: one depth camera's cloud of a person bending
+    forward (occlusion, ray noise, millimetres, Y up), and a scanner mesh of
+    a heavy bare body (+4 σ of girth), both registered with `bare=True`."""
+    import tempfile
+
+    from sizer.apps.register import write_registration
+    from sizer.body.poses import posed_subject
+    from sizer.data.synth.capture import camera_cloud, scanner_mesh
+    from sizer.data.synth.scan import scan_like
+    from sizer.registration import register
+
+    model = body.load("default")
+    faces = model.faces.numpy().astype(np.int64)
+    for name, pose, shape in (
+        ("registration_bent_cloud.png", "bend-forward", "mean"),
+        ("registration_heavy.png", "a-pose", "heavier"),
+    ):
+        subject = posed_subject(model, pose, shape)
+        vertices = subject.vertices
+        if pose == "bend-forward":
+            capture = camera_cloud(vertices, faces, seed=seed)
+        else:
+            capture = scanner_mesh(
+                *scan_like(vertices, faces, seed=seed), subject.joints, seed=seed
+            )
+        registration = register(capture.vertices, capture.faces, model, bare=True)
+        with tempfile.TemporaryDirectory() as folder:
+            write_registration(folder, registration, capture.vertices, capture.faces, model)
+            (OUT / name).write_bytes((Path(folder) / "registration.png").read_bytes())
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     garment_grid()
     sewn_grid()
     registration_figure()
+    real_scans_figure()
 
 
 if __name__ == "__main__":

@@ -18,9 +18,11 @@ import torch
 import trimesh
 
 from sizer import body, garments, io
+from sizer.body.poses import posed_subject
 from sizer.data import read_manifest
-from sizer.data.synth.capture import Capture, depth_cloud, scanner_mesh
+from sizer.data.synth.capture import Capture, camera_cloud, depth_cloud, scanner_mesh
 from sizer.data.synth.scan import scan_like
+from sizer.geometry import MeshBVH, PointTree
 from sizer.registration import Registration, prepare_scan, register
 from sizer.registration.scan import _up_rotation
 
@@ -96,7 +98,7 @@ def test_bad_scans_are_refused(rest_body: tuple[np.ndarray, np.ndarray]) -> None
     broken[5, 1] = np.nan
     with pytest.raises(ValueError, match="row 5 is not finite"):
         prepare_scan(broken, faces)
-    with pytest.raises(ValueError, match="not a person in metres, centimetres or millimetres"):
+    with pytest.raises(ValueError, match=r"no unit makes it a person.s 0\.5-2\.5 m"):
         prepare_scan(vertices * 10.0)  # 17 m tall
     with pytest.raises(ValueError, match="units: expected"):
         prepare_scan(vertices, units="inch")
@@ -112,6 +114,15 @@ def test_a_cube_is_no_person(model: body.BodyModel) -> None:
     points[np.arange(6000), side] = np.sign(rng.uniform(-1, 1, 6000)) * 0.6
     with pytest.raises(ValueError, match="does not look like a person"):
         register(points, body=model)
+
+
+def test_a_fat_pole_is_no_person(model: body.BodyModel) -> None:
+    """30 cm across, closed: person-sized to the shape checks, but the
+    fitted body leaves 39 % of it unexplained (a warning once, exit 0)."""
+    pole = trimesh.creation.cylinder(radius=0.15, height=1.7, sections=64)
+    pole = pole.subdivide().subdivide()
+    with pytest.raises(ValueError, match="does not look like a person: the body fitted to it"):
+        register(pole.vertices, pole.faces, body=model)
 
 
 def test_a_lone_garment_is_no_person(model: body.BodyModel) -> None:
@@ -243,6 +254,60 @@ def test_a_depth_cloud_registers(model: body.BodyModel, samples: list[Any]) -> N
     registration = register(trimesh.PointCloud(capture.vertices), body=model)
     assert 1000 * registration.residuals.mean() <= 10.0
     assert _facing_error(registration, capture, sample["pose"]) < 30.0
+
+
+def _subject(
+    model: body.BodyModel, pose: str, shape: str
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    subject = posed_subject(model, pose, shape)
+    return subject.vertices, subject.joints
+
+
+def test_a_person_bending_forward_in_any_orientation_registers(model: body.BodyModel) -> None:
+    """Bent 75° forward, the capture's axes turned every way, no floor: the
+    A-pose start and the longest axis as up were 72 % off (refused)."""
+    truth, joints = _subject(model, "bend-forward", "mean")
+    faces = model.faces.numpy()
+    scan_vertices, scan_faces = scan_like(truth, faces, seed=6)
+    capture = scanner_mesh(scan_vertices, scan_faces, joints, 6, orientation="any", floor=False)
+    registration = register(capture.vertices, capture.faces, body=model, bare=True)
+    assert 1000 * registration.residuals.mean() <= 3.0
+    assert 1000 * np.percentile(registration.residuals, 95) <= 8.0
+    assert _errors(registration, capture, truth).mean() <= 10.0
+    fitted = registration.to_scan(registration.joints)
+    true_joints = capture.from_body(np.stack([joints[name] for name in model.joint_names]))
+    assert np.linalg.norm(fitted - true_joints, axis=1).mean() <= 30.0  # mm: faces and stands right
+
+
+def test_a_heavy_bare_body_is_reached_by_the_smooth_body(model: body.BodyModel) -> None:
+    """+4 σ of girth, -1 σ of height, bare: the smooth body itself fits the
+    belly and breasts (with the clothing weights it stayed 61 mm inside in
+    the worst 10 cm patch)."""
+    truth, joints = _subject(model, "a-pose", "heavier")
+    faces = model.faces.numpy()
+    capture = scanner_mesh(*scan_like(truth, faces, seed=2), joints, seed=2)
+    registration = register(capture.vertices, capture.faces, body=model, bare=True)
+    to_body = registration.scan_to_body
+    true_in_body = capture.from_body(truth) @ to_body[:3, :3].T + to_body[:3, 3]
+    gaps = MeshBVH(true_in_body, faces).closest_points(registration.body_vertices).distances
+    assert 1000 * gaps.mean() <= 8.0
+    tree = PointTree(registration.body_vertices)
+    near = tree.nearest(registration.body_vertices[::7], 64)
+    patches = [
+        gaps[index][distance < 0.05].mean()
+        for index, distance in zip(near.indices, near.distances, strict=True)
+    ]
+    assert 1000 * max(patches) <= 10.0
+    assert 1000 * registration.residuals.mean() <= 3.0
+
+
+def test_three_depth_cameras_see_a_walking_person(model: body.BodyModel) -> None:
+    truth, _ = _subject(model, "walk", "slim")
+    capture = camera_cloud(truth, model.faces.numpy(), seed=3, cameras=3)
+    registration = register(capture.vertices, None, body=model, bare=True)
+    assert registration.removed["floor"] == 0  # a walking step's soles are no floor
+    assert 1000 * registration.residuals.mean() <= 8.0
+    assert _errors(registration, capture, truth).mean() <= 10.0
 
 
 def _sizer(*args: str) -> subprocess.CompletedProcess[str]:

@@ -8,5 +8,5 @@ from __future__ import annotations
 
 __all__ = ["AXES", "UNITS"]
 
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}  # metres per unit
 AXES = ("+x", "-x", "+y", "-y", "+z", "-z")  # the axes that may point up

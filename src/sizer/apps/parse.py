@@ -24,6 +24,7 @@ from sizer.models import (
     regressed_smooth_body,
 )
 from sizer.models.body_parser import BODY
+from sizer.registration.person import registration_problem
 
 if TYPE_CHECKING:
     import trimesh
@@ -88,7 +89,7 @@ class ParsedMesh:
 def check_registration(vertices: Any, body: BodyModel, name: str = "mesh") -> NDArray[np.float32]:
     """`vertices` (or a mesh object's) as (V, 3) float32, or a ValueError
     saying that the mesh must be registered to `body` (same vertex count
-    and order)."""
+    and order, in the body frame: `registration_problem`)."""
     array = np.asarray(_arrays.vertices_of(vertices), dtype=np.float32)
     if array.ndim != 2 or array.shape[1] != 3:
         raise ValueError(f"{name}: expected (V, 3) vertices, got shape {array.shape}")
@@ -100,6 +101,13 @@ def check_registration(vertices: Any, body: BodyModel, name: str = "mesh") -> ND
         )
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name}: vertices contain NaN or infinity")
+    problem = registration_problem(array, body)
+    if problem is not None:
+        raise ValueError(
+            f"{name} has the body's vertex count but is {problem}; give a registration in "
+            "the body frame (metres, Z up, facing -Y), or register it first as a raw scan "
+            "(sizer.registration.register, `sizer register`)"
+        )
     return array
 
 

@@ -20,6 +20,7 @@ __all__ = ["load_scan_file", "registration_summary", "write_registration"]
 SCAN_COLOUR = (0.62, 0.64, 0.68)
 POINT_SIZE = 0.004  # m: half-width of the marker drawn for a cloud point
 HEAT_RANGE = 0.02  # m: distances at or above this are drawn fully red
+DRAWN_POINTS = 100_000  # a bigger cloud is drawn from a random subset (at this size, no loss)
 
 
 def load_scan_file(path: str | os.PathLike[str]) -> tuple[NDArray[np.float32], NDArray[Any] | None]:
@@ -66,10 +67,13 @@ def registration_summary(registration: Registration) -> dict[str, Any]:
 
 
 def _cloud_markers(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """A small camera-facing triangle at each point, so a cloud renders."""
-    offsets = POINT_SIZE * np.array([[-1.0, 0.0, -0.6], [1.0, 0.0, -0.6], [0.0, 0.0, 1.0]])
-    corners = points[:, None, :] + offsets[None]  # (P, 3, 3)
-    faces = np.arange(3 * len(points)).reshape(-1, 3)
+    """Two small crossed triangles at each point, one facing the front view
+    and one the side view, so a cloud renders from both."""
+    front = [[-1.0, 0.0, -0.6], [1.0, 0.0, -0.6], [0.0, 0.0, 1.0]]
+    side = [[0.0, -1.0, -0.6], [0.0, 1.0, -0.6], [0.0, 0.0, 1.0]]
+    offsets = POINT_SIZE * np.array(front + side)
+    corners = points[:, None, :] + offsets[None]  # (P, 6, 3)
+    faces = np.arange(6 * len(points)).reshape(-1, 3)
     return corners.reshape(-1, 3), faces
 
 
@@ -110,7 +114,10 @@ def write_registration(
         scan_layer = viz.Layer(scan, np.asarray(scan_faces), SCAN_COLOUR)
         distances = MeshBVH(scan, scan_faces).closest_points(registration.vertices).distances
     else:
-        scan_layer = viz.Layer(*_cloud_markers(scan), SCAN_COLOUR)
+        drawn = scan
+        if len(scan) > DRAWN_POINTS:
+            drawn = scan[np.random.default_rng(0).choice(len(scan), DRAWN_POINTS, replace=False)]
+        scan_layer = viz.Layer(*_cloud_markers(drawn), SCAN_COLOUR)
         distances = PointTree(scan).nearest(registration.vertices, 1).distances[:, 0]
     heat = viz.Layer(registration.vertices, faces, _heat(distances))
     over = viz.Layer(registration.vertices, faces, (0.85, 0.68, 0.55))

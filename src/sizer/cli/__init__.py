@@ -30,10 +30,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Options whose values start with a sign ("--up -z"): argparse would take
+# the value for an option of its own.
+SIGNED_OPTIONS = ("--up",)
+
+
+def _signed_values(argv: Sequence[str]) -> list[str]:
+    """`argv` with each signed option joined to its value (`--up=-z`)."""
+    joined: list[str] = []
+    words = iter(argv)
+    for word in words:
+        if word in SIGNED_OPTIONS:
+            value = next(words, None)
+            joined.append(word if value is None else f"{word}={value}")
+        else:
+            joined.append(word)
+    return joined
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status. Errors a user can fix print one
     line on stderr and exit 2, without a traceback."""
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_signed_values(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
@@ -43,6 +61,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError, ImportError) as error:
         # An ImportError here is a missing extra; its message says which.
         print(f"sizer {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(
+            f"sizer {args.command}: error: out of memory; give a smaller input "
+            "(fewer points or vertices) or run it on a machine with more memory",
+            file=sys.stderr,
+        )
         return 2
     return status
 

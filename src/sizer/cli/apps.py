@@ -18,16 +18,26 @@ __all__ = ["add_commands"]
 
 def _registered_mesh(path: Path, body: Any, out: Path | None = None) -> Any:
     """The mesh at `path` as a registration to `body`: as it is when it has
-    the body's vertex count, else a raw scan registered first (its
-    registration files written to OUT/registration when `out` is given)."""
+    the body's vertex count and lies in the body frame, else a raw scan
+    registered first (its registration files written to OUT/registration
+    when `out` is given)."""
+    import numpy as np
+
     from sizer import io
-    from sizer.apps.parse import check_registration
     from sizer.apps.register import write_registration
     from sizer.registration import register
+    from sizer.registration.person import registration_problem
 
     mesh = io.load_mesh(path)
     if len(mesh.vertices) == body.num_vertices:
-        return check_registration(mesh.vertices, body, name=str(path))
+        if not np.all(np.isfinite(mesh.vertices)):
+            raise ValueError(f"{path}: vertices contain NaN or infinity")
+        problem = registration_problem(mesh.vertices, body)
+        if problem is None:
+            return mesh.vertices
+        why = f"the body's vertex count but {problem}"
+    else:
+        why = f"{len(mesh.vertices)} vertices, not the body's {body.num_vertices}"
     faces = mesh.faces if len(mesh.faces) else None
     registration = register(mesh.vertices, faces, body, progress=True)
     where = ""
@@ -35,11 +45,7 @@ def _registered_mesh(path: Path, body: Any, out: Path | None = None) -> Any:
         write_registration(out / "registration", registration, mesh.vertices, faces, body)
         where = f"; wrote {out / 'registration'}"
     state = "registered" if registration.converged else "registered (did not converge)"
-    print(
-        f"{path}: {len(mesh.vertices)} vertices, not the body's {body.num_vertices}: "
-        f"a raw scan, {state}: {registration.message}{where}",
-        file=sys.stderr,
-    )
+    print(f"{path}: {why}: a raw scan, {state}: {registration.message}{where}", file=sys.stderr)
     return registration.vertices
 
 
@@ -205,7 +211,9 @@ def _register_scan(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
     from sizer.registration import register
 
     vertices, faces = load_scan_file(args.scan)
-    registration = register(vertices, faces, body, units=args.units, up=args.up, progress=True)
+    registration = register(
+        vertices, faces, body, units=args.units, up=args.up, progress=True, bare=args.bare
+    )
     return registration, vertices, faces
 
 
@@ -254,13 +262,19 @@ def _scan_options(parser: argparse.ArgumentParser) -> None:
         "--units",
         choices=("auto", *UNITS),
         default="auto",
-        help="the scan's units (default: auto, from its height)",
+        help="the scan's units (default: auto, from its height; in: inches)",
     )
     parser.add_argument(
         "--up",
         choices=("auto", *AXES),
         default="auto",
-        help="the scan's up axis (default: auto, its longest axis)",
+        help="the scan's up axis, e.g. --up -z (default: auto, from its floor or shape)",
+    )
+    parser.add_argument(
+        "--bare",
+        action="store_true",
+        help="the scan shows bare skin (underwear, swimwear): fit the body to all of it "
+        "(default: it may be clothing, and the body stays inside it)",
     )
     parser.add_argument(
         "--body", default="default", help="body model: default or an SMPL .pkl/.npz file"
@@ -364,7 +378,7 @@ def add_commands(commands: Any) -> None:
     )
     advise.set_defaults(run=_recommend)
 
-    scan_help = "a raw scan: a mesh or point cloud (.obj/.ply) in m, cm or mm, any up axis"
+    scan_help = "a raw scan: a mesh or point cloud (.obj/.ply) in m, cm, mm or in, any up axis"
     register = commands.add_parser(
         "register",
         help="register a raw scan to the body model (SMPL+D)",

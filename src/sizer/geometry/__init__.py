@@ -1,7 +1,7 @@
 """Geometry kernels on triangle meshes and point sets: closest points and
 signed distance, nearest neighbours, components, measures, gather-sum and
-mesh-graph geodesics (numpy in, numpy out, on the Rust core), and the
-differentiable torch forms of normals and the Laplacian. Batched forms take
+mesh-graph geodesics (numpy in, numpy out, on the Rust core), rotations,
+and the differentiable torch forms of normals and the Laplacian. Batched forms take
 `(B, V, 3)` vertices sharing one `(F, 3)` face array."""
 
 from sizer.geometry.closest import ClosestPoints, MeshBVH, closest_points, signed_distances
@@ -20,6 +20,12 @@ from sizer.geometry.points import (
     cloud_normals,
     mesh_components,
 )
+from sizer.geometry.rotations import (
+    axis_angle_to_matrix,
+    matrix_to_axis_angle,
+    rotation_between,
+    yaw_rotation,
+)
 from sizer.geometry.sections import girth, hull_perimeter, plane_section
 from sizer.geometry.shapes import body_like, points_near_surface, sample_surface, uv_sphere
 
@@ -30,6 +36,7 @@ __all__ = [
     "MeshBVH",
     "Neighbours",
     "PointTree",
+    "axis_angle_to_matrix",
     "body_like",
     "closest_points",
     "cloud_components",
@@ -42,10 +49,12 @@ __all__ = [
     "girth",
     "hull_perimeter",
     "laplacian_coordinates",
+    "matrix_to_axis_angle",
     "mesh_components",
     "mesh_edges",
     "plane_section",
     "points_near_surface",
+    "rotation_between",
     "sample_surface",
     "signed_distances",
     "surface_area",
@@ -55,4 +64,5 @@ __all__ = [
     "uv_sphere",
     "vertex_error",
     "vertex_normals",
+    "yaw_rotation",
 ]

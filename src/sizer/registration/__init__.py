@@ -3,13 +3,15 @@ per-vertex offsets (SMPL+D) to a mesh or point cloud in any unit and
 orientation, and says where the scan sits in the body's frame.
 
 Modules, in the order a scan goes through them: `scan` (units, up axis,
-floor, debris, samples), `fit` (facing, pose and shape), `offsets`
-(SMPL+D), `register` (the whole, and the `Registration` result).
+outliers, floor, debris, samples), `person` (whether it can be one),
+`fit` (facing, pose and shape), `offsets` (SMPL+D), `register` (the whole,
+and the `Registration` result).
 """
 
 from sizer.frames import AXES, UNITS
 from sizer.registration.fit import FIT, BodyFit, FitSettings, fit_body
 from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
+from sizer.registration.person import PersonEvidence, check_person, person_evidence
 from sizer.registration.register import UNEXPLAINED, Registration, register
 from sizer.registration.scan import PreparedScan, prepare_scan
 
@@ -22,10 +24,13 @@ __all__ = [
     "BodyFit",
     "FitSettings",
     "OffsetSettings",
+    "PersonEvidence",
     "PreparedScan",
     "Registration",
+    "check_person",
     "fit_body",
     "fit_offsets",
+    "person_evidence",
     "prepare_scan",
     "register",
 ]

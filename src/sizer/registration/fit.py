@@ -36,7 +36,17 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import REGIONS, BodyModel
-from sizer.geometry import MeshBVH, PointTree, face_normals, vertex_normals
+from sizer.body.poses import named_pose
+from sizer.geometry import (
+    MeshBVH,
+    PointTree,
+    axis_angle_to_matrix,
+    face_normals,
+    matrix_to_axis_angle,
+    vertex_normals,
+    yaw_rotation,
+)
+from sizer.registration.orient import rank_hypotheses
 from sizer.registration.scan import PreparedScan
 
 __all__ = [
@@ -47,7 +57,6 @@ __all__ = [
     "feet_forward",
     "fit_body",
     "fit_steps",
-    "yaw_rotation",
 ]
 
 # Regions usually uncovered: the body is pulled onto the scan there even
@@ -60,6 +69,12 @@ SKIN = ("head", "hand", "lower_arm", "foot")
 # within the garment's height.
 FAR = 0.1
 NOT_A_PERSON = 0.3
+# The default body's shapes within 5 σ of β stand 1.17-2.22 m tall: a
+# person outside this cannot be fitted (a child, a scan in the wrong unit).
+STATURES = (1.2, 2.2)
+# Another pose's start must fit this much better than the A-pose's to win
+# the facing search.
+POSE_MARGIN = 0.2
 # Joints posed in the coarse stage (the trunk and the limbs' first joints).
 COARSE_JOINTS = (
     "spine1",
@@ -97,7 +112,9 @@ class Stage:
 class FitSettings:
     """Attributes: yaws tried in the facing search; the three stages;
     min_cosine: correspondences whose normals make a smaller |cos| are
-    dropped (|·|: a scan's orientation is not trusted)."""
+    dropped (|·|: a scan's orientation is not trusted); pose_starts: how
+    many of the best starts in other poses (`orient.rank_hypotheses`) the
+    facing search fits beside the A-pose's."""
 
     yaws: int = 8
     facing: Stage = Stage(25, 0.04, 0.05, 0.3, 0.0, 1e-3, 1500, 1500)
@@ -105,6 +122,7 @@ class FitSettings:
     fine: Stage = Stage(80, 0.01, 0.02, 0.08, 2e-4, 5e-4, 12000, 4000)
     min_cosine: float = 0.3
     cloth_weight: float = 0.05  # of a scan point outside the body, off the skin regions
+    pose_starts: int = 2  # starts in poses other than the A-pose, tried beside its headings
 
 
 FIT = FitSettings()
@@ -118,6 +136,8 @@ class BodyFit:
     vertices: (V, 3) the fitted body; joints: (J, 3).
     yaw: heading (rad about +z) the facing search chose; yaws: the
         headings tried and yaw_scores their fit errors.
+    start_pose: the name of the pose the chosen start was in
+        (`sizer.body.poses.POSES`).
     seconds: wall time per stage.
     """
 
@@ -129,6 +149,7 @@ class BodyFit:
     yaw: float
     yaws: list[float]
     yaw_scores: list[float]
+    start_pose: str = "a-pose"
     seconds: dict[str, float] = field(default_factory=dict)
 
 
@@ -152,12 +173,6 @@ def feet_forward(samples: NDArray[np.float32]) -> NDArray[np.float64] | None:
         return None
     direction: NDArray[np.float64] = reach.astype(np.float64) / length
     return direction
-
-
-def yaw_rotation(angle: float) -> NDArray[np.float64]:
-    """(3, 3) rotation by `angle` about +z."""
-    cos, sin = math.cos(angle), math.sin(angle)
-    return np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
 
 
 class ScanSurface:
@@ -209,6 +224,7 @@ class _Objective:
         surface: ScanSurface,
         settings: FitSettings,
         rng: np.random.Generator,
+        bare: bool = False,
     ) -> None:
         self.faces = model.faces.numpy().astype(np.int32)
         self.faces_torch = model.faces.long()
@@ -219,9 +235,14 @@ class _Objective:
         self.settings = settings
         self.rng = rng
         self.floor = float(surface.scan.samples[:, 2].min())  # the scan stands on it
+        self.bare = bare
 
-    def __call__(self, vertices: torch.Tensor, stage: Stage, clothed: bool = True) -> torch.Tensor:
-        """(B,) the robust mean distance both ways of each body."""
+    def __call__(
+        self, vertices: torch.Tensor, stage: Stage, clothed: bool | None = None
+    ) -> torch.Tensor:
+        """(B,) the robust mean distance both ways of each body; `clothed`
+        (default: unless the scan is bare) weighs the scan as clothing."""
+        clothed = not self.bare if clothed is None else clothed
         scan = self.surface.scan
         samples = scan.samples
         if stage.scan_samples < len(samples):
@@ -291,10 +312,13 @@ def _run_stage(
     free_joints: NDArray[np.bool_],
     precision: torch.Tensor,
     progress: Progress | None,
+    start_pose: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Adam over (betas, pose, trans) of a batch; joints not in
     `free_joints` keep their pose (joint 0, the global rotation, is always
-    free)."""
+    free). The pose prior pulls towards `start_pose` (B, J, 3) (default:
+    the A-pose, zero)."""
+    centre = torch.zeros_like(pose) if start_pose is None else start_pose
     betas = betas.clone().requires_grad_(True)
     pose = pose.clone().requires_grad_(True)
     trans = trans.clone().requires_grad_(True)
@@ -305,7 +329,7 @@ def _run_stage(
         vertices = model(betas=betas, pose=pose, trans=trans).vertices
         loss = objective(vertices, stage)
         loss = loss + stage.shape_prior * _shape_prior(betas, precision)
-        loss = loss + stage.pose_prior * pose[:, 1:].square().sum(dim=(1, 2))
+        loss = loss + stage.pose_prior * (pose[:, 1:] - centre[:, 1:]).square().sum(dim=(1, 2))
         torch.autograd.backward(loss.sum())
         assert pose.grad is not None
         pose.grad *= mask
@@ -313,6 +337,25 @@ def _run_stage(
         if progress is not None:
             progress.update(1)
     return betas.detach(), pose.detach(), trans.detach()
+
+
+def _stature_hint(scan: PreparedScan) -> str:
+    """What a refusal adds when the scan's height is beyond the body's."""
+    height = float(np.ptp(scan.samples[:, 2]))
+    if STATURES[0] <= height <= STATURES[1]:
+        return ""
+    return (
+        f"; it is {height:.2f} m tall (read as {scan.units}, up {scan.up}), and the body "
+        f"model's shapes stand {STATURES[0]}-{STATURES[1]} m (give --units or --up if those "
+        "are wrong)"
+    )
+
+
+def _turned_pose(pose: NDArray[np.float64], yaw: float, dtype: torch.dtype) -> torch.Tensor:
+    """`pose` (J, 3) with its global rotation turned by `yaw` about +z."""
+    turned = pose.copy()
+    turned[0] = matrix_to_axis_angle(yaw_rotation(yaw) @ axis_angle_to_matrix(pose[0]))
+    return torch.as_tensor(turned, dtype=dtype)
 
 
 def fit_steps(settings: FitSettings = FIT) -> int:
@@ -326,8 +369,11 @@ def fit_body(
     settings: FitSettings = FIT,
     seed: int = 0,
     progress: Progress | None = None,
+    bare: bool = False,
 ) -> BodyFit:
     """Fit pose and shape of `model` to a prepared scan (metres, Z up).
+    `bare`: the scan is of bare skin (underwear, swimwear), so the body is
+    pulled onto all of it, not only where it sticks out.
 
     The model must stand Z up (its rest pose facing -Y, as the default
     body and SMPL converted to Z up do). `progress` is told of every
@@ -341,7 +387,7 @@ def fit_body(
     """
     rng = np.random.default_rng(seed)
     surface = ScanSurface(scan)
-    objective = _Objective(model, surface, settings, rng)
+    objective = _Objective(model, surface, settings, rng, bare=bare)
     dtype = model.template.dtype
     precision = torch.linalg.inv(torch.as_tensor(model.data.betas_cov, dtype=dtype))
     joints = model.num_joints
@@ -353,19 +399,24 @@ def fit_body(
     if feet is not None:
         # The model faces -Y at yaw 0: a heading's forward is (sin, -cos).
         yaws = [a for a in yaws if math.sin(a) * feet[0] - math.cos(a) * feet[1] > 0]
-    batch = len(yaws)
+    # Every heading in the A-pose, and the other poses' best few headings
+    # (`orient.rank_hypotheses`: a body bent forward or sitting is out of
+    # the A-pose fit's reach).
+    starts = [(yaw, "a-pose") for yaw in yaws]
+    if settings.pose_starts > 0:
+        ranked = rank_hypotheses(model, scan, [np.array([0.0, 0.0, 1.0])], forward=feet, seed=seed)
+        others = [(h.yaw, h.pose) for h in ranked if h.pose != "a-pose"]
+        starts += others[: settings.pose_starts]
+    batch = len(starts)
     betas = torch.zeros(batch, model.num_betas, dtype=dtype)
-    pose = torch.zeros(batch, joints, 3, dtype=dtype)
-    pose[:, 0, 2] = torch.tensor(yaws, dtype=dtype)
-    with torch.no_grad():
-        rest = model(betas=betas[:1]).vertices[0].numpy()
-    centre = scan.samples.mean(axis=0).astype(np.float64)
-    trans = torch.stack(
-        [
-            torch.as_tensor(centre - yaw_rotation(angle) @ rest.mean(axis=0), dtype=dtype)
-            for angle in yaws
-        ]
+    start_pose = torch.stack(
+        [_turned_pose(named_pose(model, name), yaw, dtype) for yaw, name in starts]
     )
+    with torch.no_grad():
+        posed = model(betas=betas, pose=start_pose).vertices.double().numpy()
+    centre = scan.samples.mean(axis=0).astype(np.float64)
+    trans = torch.as_tensor(centre[None] - posed.mean(axis=1), dtype=dtype)
+    pose = start_pose.clone()
     only_global = np.zeros(joints, dtype=bool)
     only_global[0] = True
     betas, pose, trans = _run_stage(
@@ -375,6 +426,14 @@ def fit_body(
         vertices = model(betas=betas, pose=pose, trans=trans).vertices
         scores = objective(vertices, settings.facing, clothed=False).tolist()
     best = int(np.argmin(scores))
+    a_pose = [index for index, (_, name) in enumerate(starts) if name == "a-pose"]
+    best_a_pose = min(a_pose, key=lambda index: scores[index])
+    if scores[best] > (1.0 - POSE_MARGIN) * scores[best_a_pose]:
+        # Scans are mostly taken in the A-pose, and another start that fits
+        # barely better pulls the fit towards its own pose: a T-pose start
+        # won an A-posed bare scan by 8 % and left the body 5.2 mm off it,
+        # against 2.4 mm from the A-pose.
+        best = best_a_pose
     seconds["facing"] = time.perf_counter() - started
     faces = model.faces.numpy().astype(np.int32)
     far = float(
@@ -383,7 +442,7 @@ def fit_body(
     if far > NOT_A_PERSON:
         raise ValueError(
             f"the scan does not look like a person: the best body fit leaves {100 * far:.0f} % "
-            f"of it more than {100 * FAR:.0f} cm away"
+            f"of it more than {100 * FAR:.0f} cm away{_stature_hint(scan)}"
         )
     heights = vertices[best, :, 2].numpy()
     low, high = float(scan.samples[:, 2].min()) - FAR, float(scan.samples[:, 2].max()) + FAR
@@ -391,19 +450,22 @@ def fit_body(
     if beyond > NOT_A_PERSON:
         raise ValueError(
             f"the scan does not look like a person: {100 * beyond:.0f} % of the best body fit "
-            f"lies more than {100 * FAR:.0f} cm above or below it"
+            f"lies more than {100 * FAR:.0f} cm above or below it{_stature_hint(scan)}"
         )
 
     started = time.perf_counter()
     coarse = np.isin(np.array(model.joint_names), COARSE_JOINTS)
     coarse[0] = True
     state = betas[best : best + 1], pose[best : best + 1], trans[best : best + 1]
-    state = _run_stage(model, objective, settings.coarse, *state, coarse, precision, progress)
+    prior = start_pose[best : best + 1]
+    state = _run_stage(
+        model, objective, settings.coarse, *state, coarse, precision, progress, prior
+    )
     seconds["coarse"] = time.perf_counter() - started
 
     started = time.perf_counter()
     every = np.ones(joints, dtype=bool)
-    state = _run_stage(model, objective, settings.fine, *state, every, precision, progress)
+    state = _run_stage(model, objective, settings.fine, *state, every, precision, progress, prior)
     seconds["fine"] = time.perf_counter() - started
 
     fitted_betas, fitted_pose, fitted_trans = state
@@ -415,8 +477,9 @@ def fit_body(
         trans=fitted_trans[0].numpy().astype(np.float32),
         vertices=out.vertices[0].numpy().astype(np.float32),
         joints=out.joints[0].numpy().astype(np.float32),
-        yaw=yaws[best],
-        yaws=yaws,
+        yaw=starts[best][0],
+        yaws=[yaw for yaw, _ in starts],
         yaw_scores=[float(score) for score in scores],
+        start_pose=starts[best][1],
         seconds=seconds,
     )

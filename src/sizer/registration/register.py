@@ -13,16 +13,17 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import BodyModel
-from sizer.geometry import MeshBVH
+from sizer.geometry import MeshBVH, axis_angle_to_matrix, matrix_to_axis_angle, yaw_rotation
 from sizer.registration.fit import (
     FIT,
     FitSettings,
     ScanSurface,
     fit_body,
     fit_steps,
-    yaw_rotation,
 )
 from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
+from sizer.registration.orient import find_up
+from sizer.registration.person import check_person
 from sizer.registration.scan import PreparedScan, prepare_scan
 
 if TYPE_CHECKING:
@@ -37,6 +38,9 @@ logger = logging.getLogger(__name__)
 UNEXPLAINED = 0.02  # m: scan points farther than this from the registration are unexplained
 # A fit leaving more than this share of the scan unexplained did not converge.
 CONVERGED_UNEXPLAINED = 0.1
+# One leaving more than this is no person at all: a fat pole (30 cm across)
+# leaves 39 %, a person in clothing under 5 %.
+REFUSED_UNEXPLAINED = 0.3
 
 
 @dataclass(frozen=True)
@@ -123,34 +127,6 @@ def _heading(joints: NDArray[np.float64], names: tuple[str, ...]) -> float:
     return math.atan2(-right[1], -right[0])
 
 
-def _matrix_to_axis_angle(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
-    angle = math.acos(float(np.clip((np.trace(matrix) - 1.0) / 2.0, -1.0, 1.0)))
-    if angle < 1e-9:
-        return np.zeros(3)
-    if math.pi - angle < 1e-6:
-        # Half a turn: the axis is the dominant column of (R + I) / 2.
-        symmetric = (matrix + np.eye(3)) / 2.0
-        axis = symmetric[:, int(np.argmax(np.diag(symmetric)))]
-        return angle * axis / np.linalg.norm(axis)
-    axis = np.array(
-        [matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0], matrix[1, 0] - matrix[0, 1]]
-    )
-    result: NDArray[np.float64] = angle * axis / (2.0 * math.sin(angle))
-    return result
-
-
-def _axis_angle_to_matrix(vector: NDArray[np.float64]) -> NDArray[np.float64]:
-    angle = float(np.linalg.norm(vector))
-    if angle < 1e-12:
-        return np.eye(3)
-    axis = vector / angle
-    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    matrix: NDArray[np.float64] = (
-        np.eye(3) + math.sin(angle) * skew + (1 - math.cos(angle)) * skew @ skew
-    )
-    return matrix
-
-
 def _distances_to(
     vertices: NDArray[np.float32], faces: NDArray[np.int32], points: NDArray[np.float32]
 ) -> NDArray[np.float32]:
@@ -167,6 +143,7 @@ def register(
     offsets: OffsetSettings = OFFSETS,
     seed: int = 0,
     progress: bool = False,
+    bare: bool = False,
 ) -> Registration:
     """Register a raw scan to the body model: pose and shape (SMPL), then
     per-vertex offsets (SMPL+D).
@@ -177,15 +154,21 @@ def register(
             or a point cloud (a `trimesh.PointCloud`).
         faces: (F, 3) its triangles, or None for a point cloud.
         body: the body model (default: `sizer.body.default_body()`).
-        units: "auto", "m", "cm" or "mm"; up: "auto" or "+x" ... "-z".
+        units: "auto", "m", "cm", "mm" or "in"; up: "auto" or "+x" ... "-z".
         fit, offsets: the settings of the two fits.
         seed: fixes the surface sampling and the fit's subsampling.
         progress: show a progress bar (stderr) over the fit's steps.
+        bare: the scan shows bare skin (underwear, swimwear): the smooth
+            body is fitted to all of it. By default the scan may be
+            clothing, and the body is pulled out only where it sticks out
+            of the scan or on the skin regions (head, hands, forearms,
+            feet), so a heavy bare body's belly would stay inside.
 
     Raises:
         ValueError: a scan that cannot be read as a person (too few
-            points, non-finite, an implausible size, or a fit that leaves
-            most of it unexplained).
+            points, non-finite, an implausible size, no person's shape:
+            `sizer.registration.person`, or a fit that leaves more than
+            `REFUSED_UNEXPLAINED` of it unexplained).
     """
     from sizer import body as body_models
 
@@ -193,6 +176,11 @@ def register(
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)
+    check_person(scan, seed=seed)
+    if up == "auto" and scan.removed.get("floor", 0) == 0:
+        # No floor to say which way is up: the body model, posed and turned
+        # every way, decides (`orient`).
+        scan = find_up(model, scan, seed=seed)
     seconds["prepare"] = time.perf_counter() - started
 
     bar = None
@@ -201,7 +189,7 @@ def register(
 
         bar = tqdm(total=fit_steps(fit), desc="registering", unit="step", leave=False)
     try:
-        body_fit = fit_body(model, scan, fit, seed=seed, progress=bar)
+        body_fit = fit_body(model, scan, fit, seed=seed, progress=bar, bare=bare)
     finally:
         if bar is not None:
             bar.close()
@@ -229,7 +217,7 @@ def register(
     # is zero. Undoing the whole global rotation instead would tilt the
     # scan by whatever part of a lean the fit gave the root rather than
     # the spine (1-2°, 18 mm at the head against 11 mm this way).
-    global_rotation = _axis_angle_to_matrix(body_fit.pose[0].astype(np.float64))
+    global_rotation = axis_angle_to_matrix(body_fit.pose[0].astype(np.float64))
     turn = yaw_rotation(-_heading(body_fit.joints.astype(np.float64), model.joint_names))
     # The global rotation turns the body about its root joint (in the rest
     # pose, shaped), so turning the posed body turns root + translation.
@@ -238,7 +226,7 @@ def register(
     moved_root = turn @ (root_joint + body_fit.trans.astype(np.float64))
     translation = -(moved_root - root_joint)
     body_pose = body_fit.pose.astype(np.float64).copy()
-    body_pose[0] = _matrix_to_axis_angle(turn @ global_rotation)
+    body_pose[0] = matrix_to_axis_angle(turn @ global_rotation)
     frame = np.eye(4)
     frame[:3, :3] = turn
     frame[:3, 3] = translation
@@ -261,6 +249,11 @@ def register(
         f"{100 * unexplained:.1f} % of the scan farther than {1000 * UNEXPLAINED:.0f} mm "
         f"from the registration; mean {1000 * float(residuals.mean()):.1f} mm"
     )
+    if unexplained > REFUSED_UNEXPLAINED:
+        raise ValueError(
+            f"the scan does not look like a person: the body fitted to it leaves {message} "
+            f"(read as {scan.units}, up {scan.up}; give --units or --up if those are wrong)"
+        )
     if not converged:
         logger.warning("registration did not converge: %s", message)
     seconds["total"] = sum(seconds.values())

@@ -9,6 +9,7 @@ this module sees metres, Z up, the person only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,20 +23,32 @@ from sizer.geometry import (
     cloud_normals,
     face_normals,
     mesh_components,
+    rotation_between,
     sample_surface,
 )
 
-__all__ = ["PreparedScan", "detect_units", "detect_up", "prepare_scan"]
+__all__ = ["PreparedScan", "detect_units", "detect_up", "outliers", "prepare_scan"]
 MIN_POINTS = 500
 # A standing adult or child is 0.5..2.5 m tall; the unit that puts the
-# scan's height in that range is the scan's unit.
+# scan's height in that range is the scan's unit. Centimetres and inches
+# both do for 50..98 units: the one nearer an adult's height wins (a
+# person under 1 m is beyond the body model's shapes anyway).
 HEIGHT_RANGE = (0.5, 2.5)
+STATURE = 1.7  # m
+# Points this far beyond the central 99 % of the scan (in multiples of its
+# extent there) are outliers: a stray vertex at 1e15 would make every grid
+# and tree after this one useless.
+OUTLIER_REACH = 0.5
 FLOOR_SLAB = 0.015  # m: points this close above the lowest one may be floor
-FOOT_SPAN = 0.7  # m: a slab wider than this is floor, not feet
+FOOT_SPAN = 0.7  # m: a slab wider than this both ways is floor, not feet
 FLOOR_CLEARANCE = 0.01  # m: removed above a found floor (the soles go too)
 DEBRIS_SHARE = 0.01  # components smaller than this share of the largest are debris
 CLOUD_CELL = 0.03  # m: the grid that joins a point cloud into components
 SAMPLES = 20_000
+# A cloud denser than this is thinned to a random subset of it first: 20,000
+# samples are fitted in the end, and the neighbourhoods behind the normals
+# would otherwise hold gigabytes at millions of points.
+MAX_CLOUD_POINTS = 500_000
 
 
 @dataclass(frozen=True)
@@ -52,7 +65,11 @@ class PreparedScan:
         to_frame: (4, 4) the similarity (scale, rotation) taking input
             coordinates to the prepared frame.
         units, up: what the input was read as.
-        removed: what was dropped: "floor", "debris" (points).
+        parts: the shares of the kept points in its largest connected
+            parts (at most three, largest first): a person is one.
+        removed: what was dropped (points): "outliers" (far beyond the rest),
+            "thinned" (a cloud over `MAX_CLOUD_POINTS`), "floor", "debris"
+            (parts under 1 % of the largest).
     """
 
     vertices: NDArray[np.float32]
@@ -63,28 +80,16 @@ class PreparedScan:
     to_frame: NDArray[np.float64]
     units: str
     up: str
+    parts: tuple[float, ...] = (1.0,)
     removed: dict[str, int] = field(default_factory=dict)
 
 
 def _up_rotation(up: str) -> NDArray[np.float64]:
     """The rotation (3, 3) that takes direction `up` to +z (a proper
     rotation: the scan is turned, never mirrored)."""
-    sign = 1.0 if up[0] == "+" else -1.0
-    axis = "xyz".index(up[1])
     source = np.zeros(3)
-    source[axis] = sign
-    target = np.array([0.0, 0.0, 1.0])
-    if np.allclose(source, target):
-        return np.eye(3)
-    if np.allclose(source, -target):
-        return np.diag([1.0, -1.0, -1.0])  # half a turn about x
-    cross = np.cross(source, target)
-    skew = np.array(
-        [[0.0, -cross[2], cross[1]], [cross[2], 0.0, -cross[0]], [-cross[1], cross[0], 0.0]]
-    )
-    # Rodrigues for a quarter turn (source ⟂ target): R = I + K + K².
-    rotation: NDArray[np.float64] = np.eye(3) + skew + skew @ skew
-    return rotation
+    source["xyz".index(up[1])] = 1.0 if up[0] == "+" else -1.0
+    return rotation_between(source, [0.0, 0.0, 1.0])
 
 
 def _has_floor(cloud: NDArray[np.float64], axis: int, sign: float) -> bool:
@@ -132,24 +137,41 @@ def detect_units(points: NDArray[np.floating[Any]], up: str) -> str:
     axis = "xyz".index(up[1])
     low, high = np.percentile(cloud[:, axis], [0.5, 99.5])
     height = float(high - low)
-    for unit, metres in UNITS.items():
-        if HEIGHT_RANGE[0] <= height * metres <= HEIGHT_RANGE[1]:
-            return unit
+    plausible = [
+        unit
+        for unit, metres in UNITS.items()
+        if HEIGHT_RANGE[0] <= height * metres <= HEIGHT_RANGE[1]
+    ]
+    if plausible:
+        return min(plausible, key=lambda unit: abs(math.log(height * UNITS[unit] / STATURE)))
+    readings = ", ".join(f"{height * metres:.3g} m in {unit}" for unit, metres in UNITS.items())
     raise ValueError(
-        f"the scan is {height:.4g} units tall: not a person in metres, centimetres or "
-        "millimetres (give --units)"
+        f"the scan is {height:.4g} units tall along {up} ({readings}): no unit makes it "
+        f"a person's {HEIGHT_RANGE[0]}-{HEIGHT_RANGE[1]} m (give --units, or --up if the "
+        "person is not upright along it)"
     )
+
+
+def outliers(points: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Points far outside the bulk of the scan (`OUTLIER_REACH` times its
+    central 99 % extent beyond it, per axis): stray vertices a scanner or a
+    file left at absurd coordinates."""
+    low, high = np.percentile(points, [0.5, 99.5], axis=0)
+    reach = OUTLIER_REACH * np.maximum(high - low, 1e-12)
+    far: NDArray[np.bool_] = np.any((points < low - reach) | (points > high + reach), axis=1)
+    return far
 
 
 def _floor(heights: NDArray[np.float64], horizontal: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Points of a floor under the feet: a slab at the bottom wider than
-    any pair of feet, and everything below it."""
+    any pair of feet in both directions, and everything below it."""
     bottom = float(np.percentile(heights, 0.1))
     slab = heights < bottom + FLOOR_SLAB
     if slab.sum() < 10:
         return np.zeros(len(heights), dtype=bool)
     low, high = np.percentile(horizontal[slab], [2, 98], axis=0)
-    if float(np.max(high - low)) <= FOOT_SPAN:
+    # Both ways: a walking step's soles span 0.8 m front to back.
+    if float(np.min(high - low)) <= FOOT_SPAN:
         return np.zeros(len(heights), dtype=bool)
     level = float(np.median(heights[slab]))
     floor: NDArray[np.bool_] = heights < level + FLOOR_CLEARANCE
@@ -190,7 +212,7 @@ def prepare_scan(
             scan as a mesh or point-cloud object (a `trimesh.Trimesh`, a
             `trimesh.PointCloud`, a sizer `Mesh`).
         faces: (F, 3) triangles, or None for a point cloud.
-        units: "auto" (from the height), "m", "cm" or "mm".
+        units: "auto" (from the height), "m", "cm", "mm" or "in".
         up: "auto" (the longest axis, sign from the body's shape) or one of
             `AXES`.
         samples: points to spread over the surface for fitting.
@@ -220,13 +242,28 @@ def prepare_scan(
             raise ValueError(f"scan faces: expected shape (F, 3), got {triangles.shape}")
         if len(triangles) == 0:
             triangles = None
-    up = detect_up(points) if up == "auto" else up
-    units = detect_units(points, up) if units == "auto" else units
+    far = outliers(points)
+    thinned = 0
+    if triangles is None and len(points) > MAX_CLOUD_POINTS:
+        # Not kept is as good as removed: the mask marks the subset used.
+        subset = np.random.default_rng(seed).choice(len(points), MAX_CLOUD_POINTS, replace=False)
+        dropped = np.ones(len(points), dtype=bool)
+        dropped[subset] = False
+        thinned = int((dropped & ~far).sum())
+        far |= dropped
+    inlying = points[~far]
+    up = detect_up(inlying) if up == "auto" else up
+    units = detect_units(inlying, up) if units == "auto" else units
     to_frame = np.eye(4)
     to_frame[:3, :3] = UNITS[units] * _up_rotation(up)
     framed = points @ to_frame[:3, :3].T
-    kept = ~_floor(framed[:, 2], framed[:, :2])
-    removed = {"floor": int((~kept).sum())}
+    kept = ~far
+    kept[kept] = ~_floor(framed[kept, 2], framed[kept, :2])
+    removed = {
+        "outliers": int(far.sum()) - thinned,
+        "thinned": thinned,
+        "floor": int((~kept).sum() - far.sum()),
+    }
     if triangles is not None:
         labels = mesh_components(triangles, len(points))
         # Floor points are removed before components count, so a floor
@@ -240,6 +277,8 @@ def prepare_scan(
     debris = _debris(labels.ravel()) & kept
     removed["debris"] = int(debris.sum())
     kept &= ~debris
+    sizes = np.sort(np.bincount(labels.ravel()[kept]))[::-1]
+    shares = tuple(float(size) / float(kept.sum()) for size in sizes[:3] if size > 0)
     if kept.sum() < MIN_POINTS:
         raise ValueError(
             f"only {int(kept.sum())} scan points are left after removing floor and debris"
@@ -275,5 +314,6 @@ def prepare_scan(
         to_frame=to_frame,
         units=units,
         up=up,
+        parts=shares,
         removed=removed,
     )
