@@ -12,6 +12,7 @@ so written by whoever measured it).
 from __future__ import annotations
 
 import argparse
+import subprocess
 from pathlib import Path
 
 from sizer import body
@@ -81,6 +82,33 @@ remade. On a cluster: `--ray ADDRESS` or a SLURM array of `--shard i/n`
 """
 
 
+DRAPE_CODE = ("src/sizer/data/synth", "src/sizer/patterns", "src/sizer/garments", "src/sizer/body")
+
+
+def _same_drapes(commits: list[str]) -> str:
+    """A sentence on whether the packs' generator commits drape alike: the
+    code that makes a sample (`DRAPE_CODE`) unchanged between them."""
+    if len(commits) < 2:
+        return "One generator commit so far."
+    first = commits[0]
+    changed = [
+        later
+        for later in commits[1:]
+        if subprocess.run(
+            ["git", "diff", "--quiet", first, later, "--", *DRAPE_CODE], check=False
+        ).returncode
+        != 0
+    ]
+    if not changed:
+        return (
+            f"The code that makes a sample ({', '.join(f'`{path}`' for path in DRAPE_CODE)}) "
+            "is the same at every generator commit above."
+        )
+    return f"The code that makes a sample differs from `{first}`'s at: " + ", ".join(
+        f"`{commit}`" for commit in changed
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path)
@@ -100,6 +128,8 @@ def main() -> None:
             f"{size / 1e3 / max(count, 1):.1f} KB | `{header.source.get('commit')}` | "
             f"{generator['preset']}, seed {generator['seed']}, generator v{generator['version']} |"
         )
+    commits = sorted({row.split("`")[3] for row in rows})
+    text_commits = _same_drapes(commits)
     total = len(plan("full", 0, body.default_body()))
     failed_lines = "\n".join(
         f"- `{sample}`: {record['failed']}" for sample, record in sorted(failed.items())
@@ -111,7 +141,7 @@ def main() -> None:
         failed=len(failed),
         missing=total - len(ids) - len(failed),
     )
-    text += "\n".join(rows) + "\n"
+    text += "\n".join(rows) + "\n\n" + text_commits + "\n"
     text += BODY.format(
         failed_lines=failed_lines or "- none so far",
         unpack_note=args.unpack_note,
