@@ -245,8 +245,10 @@ def test_a_sample_over_its_time_budget_is_left_for_the_next_run(
         if entry is not slow:
             shutil.copy(tiny / entry.file, tmp_path / entry.file)
     caplog.clear()
+    # The plan is all this checks: the pool is replaced by one that drapes nothing.
+    monkeypatch.setattr(generate, "imap_unordered", lambda *args, **kwargs: iter(()))
     with caplog.at_level(logging.INFO, logger="sizer.data.synth.generate"):
-        synthesize(tmp_path, "tiny", seed=0, workers=1, stop_after=0.0)  # starts nothing
+        synthesize(tmp_path, "tiny", seed=0, workers=1)
     assert "1 to make (0 failed before)" in caplog.text
     assert slow.id not in {e.id for e in read_manifest(tmp_path).samples}
     assert data_card(tmp_path).failed == {}

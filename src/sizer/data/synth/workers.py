@@ -57,8 +57,6 @@ def imap_unordered(
     importable module-level functions; a worker's exception is re-raised
     here, and a worker that dies is a RuntimeError. Once `stop()` is true
     no new job starts: the jobs in flight finish and the rest are left."""
-    if stop is not None and stop():
-        return
     context = multiprocessing.get_context("spawn")
     pending = iter(jobs)
     processes: dict[Connection, Any] = {}
