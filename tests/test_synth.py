@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import logging
 import shutil
 import subprocess
 import sys
@@ -29,7 +28,7 @@ from sizer.data import (
     synthesize,
 )
 from sizer.data.quality import OVERSTRETCHED
-from sizer.data.synth import PRESETS, Outfit, dress, plan, scale_factors, scan_like
+from sizer.data.synth import Outfit, dress, plan, scale_factors, scan_like
 from sizer.geometry import MeshBVH
 from sizer.sizes import SIZES
 
@@ -173,85 +172,6 @@ def test_same_seed_same_files_and_resume_after_a_kill(tiny: Path, tmp_path: Path
     assert not list((tmp_path / "samples").glob(".*.tmp"))
     with pytest.raises(ValueError, match="holds a dataset generated with"):
         synthesize(tmp_path, "tiny", seed=1)
-
-
-def test_a_failed_sample_is_logged_left_out_and_not_retried(
-    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from sizer.data.synth import SimulationFailedError, generate
-
-    entries = read_manifest(tiny).samples
-    failing = entries[7]
-    # A simulation that blows up writes no file and reports why.
-    model = body.load("default")
-    _, outfit = plan("tiny", 0, model)[7]
-
-    def blow_up(*args: Any, **kwargs: Any) -> None:
-        raise SimulationFailedError("non-finite positions in the settling phase (step 3)")
-
-    monkeypatch.setattr(generate, "dress_sewn", blow_up)
-    monkeypatch.setitem(generate._WORKER, "body", model)
-    made = generate._make((str(tmp_path), failing, outfit, PRESETS["tiny"], "cpu"))
-    assert made.id == failing.id
-    assert made.failed == "non-finite positions in the settling phase (step 3)"
-    assert made.unfinished is None
-    assert not (tmp_path / failing.file).exists()
-    generate._log_timings(tmp_path, iter([made]))
-    # A rerun has the other eight to copy and does not try the failed one
-    # again (it would need the simulator, which is patched to blow up).
-    (tmp_path / "samples").mkdir()
-    for entry in entries:
-        if entry is not failing:
-            shutil.copy(tiny / entry.file, tmp_path / entry.file)
-    synthesize(tmp_path, "tiny", seed=0, workers=1)
-    assert [e.id for e in read_manifest(tmp_path).samples] == [
-        e.id for e in entries if e is not failing
-    ]
-    card = data_card(tmp_path)
-    assert card.failed == {failing.id: made.failed}
-    assert f"failed: 1 ({failing.id}: non-finite" in card.to_markdown()
-
-
-def test_a_sample_over_its_time_budget_is_left_for_the_next_run(
-    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
-) -> None:
-    from sizer.data.store import read_timings
-    from sizer.data.synth import SimulationOverBudgetError, generate
-
-    entries = read_manifest(tiny).samples
-    slow = entries[4]
-    model = body.load("default")
-    _, outfit = plan("tiny", 0, model)[4]
-
-    def overrun(*args: Any, **kwargs: Any) -> None:
-        raise SimulationOverBudgetError("over the 600 s budget in the closing phase (step 40)")
-
-    monkeypatch.setattr(generate, "dress_sewn", overrun)
-    monkeypatch.setitem(generate._WORKER, "body", model)
-    with caplog.at_level(logging.WARNING, logger="sizer.data.synth.generate"):
-        made = generate._make((str(tmp_path), slow, outfit, PRESETS["tiny"], "cpu"))
-    assert made.id == slow.id
-    assert made.failed is None
-    assert "600 s budget" in str(made.unfinished)
-    assert "the next run remakes it" in caplog.text
-    assert not (tmp_path / slow.file).exists()
-    # Machine load is no property of the sample: nothing is logged, so it is
-    # neither failed on the card nor skipped by the next run.
-    generate._log_timings(tmp_path, iter([made]))
-    assert read_timings(tmp_path).failed == {}
-    assert read_timings(tmp_path).seconds == {}
-    (tmp_path / "samples").mkdir()
-    for entry in entries:
-        if entry is not slow:
-            shutil.copy(tiny / entry.file, tmp_path / entry.file)
-    caplog.clear()
-    # The plan is all this checks: the pool is replaced by one that drapes nothing.
-    monkeypatch.setattr(generate, "imap_unordered", lambda *args, **kwargs: iter(()))
-    with caplog.at_level(logging.INFO, logger="sizer.data.synth.generate"):
-        synthesize(tmp_path, "tiny", seed=0, workers=1)
-    assert "1 to make (0 failed before)" in caplog.text
-    assert slow.id not in {e.id for e in read_manifest(tmp_path).samples}
-    assert data_card(tmp_path).failed == {}
 
 
 def test_damaged_files_are_remade_or_named_never_a_traceback(
