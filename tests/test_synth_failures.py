@@ -106,3 +106,46 @@ def test_a_sample_over_its_time_budget_is_left_for_the_next_run(
     assert "1 to make (0 failed before)" in caplog.text
     assert slow.id not in {e.id for e in read_manifest(tmp_path).samples}
     assert data_card(tmp_path).failed == {}
+
+
+def test_a_fault_in_the_code_leaves_the_sample_for_the_run_after_the_fix(
+    tiny: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Not a simulation failure: an exception of the sample-making code
+    (an empty body section once) is logged with its traceback, ends
+    nothing and is not logged as failed."""
+    entries = read_manifest(tiny).samples
+    broken = entries[2]
+    error = ValueError("zero-size array to reduction operation maximum which has no identity")
+    with caplog.at_level(logging.ERROR, logger="sizer.data.synth.generate"):
+        made = _make_raising(error, broken, 2, tmp_path, monkeypatch)
+    assert made.failed is None
+    assert made.unfinished == f"ValueError: {error}"
+    assert "Traceback" in caplog.text
+    assert "not made" in caplog.text
+    assert not (tmp_path / broken.file).exists()
+    generate._log_timings(tmp_path, iter([made]))
+    assert read_timings(tmp_path).failed == {}
+
+
+def test_the_hip_section_of_a_body_whose_hips_end_below_the_hip_line() -> None:
+    """The full preset's s047: its measured hip line lies 6 mm above the
+    faces labelled hips, so the section through hips and thighs there is
+    empty; the skirt's aspect comes from the torso's section instead."""
+    import numpy as np
+
+    from sizer.data.synth.outfit import subject
+    from sizer.patterns.placement.body import BodyPlacement
+    from sizer.patterns.placement.moulds import aspect_and_centre
+
+    model = body.load("default")
+    _, outfit = next(item for item in plan("full", 0, model) if item[0].id.startswith("s047"))
+    _, _, vertices, joints, faces = subject(model, outfit)
+    placement = BodyPlacement.of(vertices, faces, joints, model.joint_names, model.region_labels)
+    hip = placement.measurements.landmarks.hip
+    assert len(placement.section(hip, ("hips", "thigh"))) == 0
+    aspect, centre = aspect_and_centre(placement, hip, ("hips", "thigh"))
+    assert 0.4 < aspect < 1.0  # deeper than nothing, narrower than round
+    assert np.isfinite(centre).all()
+    with pytest.raises(ValueError, match="no section of the body's"):
+        aspect_and_centre(placement, hip + 2.0, ("hips", "thigh"))

@@ -361,7 +361,8 @@ class Made(NamedTuple):
     id: str
     seconds: float  # wall time
     failed: str | None = None  # why its simulation failed (deterministic: not retried)
-    unfinished: str | None = None  # why it stopped short (machine load: the next run remakes it)
+    # why it stopped short (machine load, a fault in the code): the next run remakes it
+    unfinished: str | None = None
 
 
 def _drape(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[Made, dict[str, Any] | None]:
@@ -387,6 +388,14 @@ def _drape(job: tuple[str, SampleEntry, Outfit, Preset, str]) -> tuple[Made, dic
             # logged once and left out rather than written half-draped.
             logger.warning("%s: left out, %s", entry.id, error)
             return Made(entry.id, time.perf_counter() - started, failed=str(error)), None
+        except Exception as error:
+            # A fault in the sample-making code, not the simulation: the run
+            # goes on with the other samples (one sample's fault ended a
+            # two-hour run), and the sample stays unlogged, so the run after
+            # the fix makes it.
+            logger.error("%s: not made, %r", entry.id, error, exc_info=True)
+            unfinished = f"{type(error).__name__}: {error}"
+            return Made(entry.id, time.perf_counter() - started, unfinished=unfinished), None
     return Made(entry.id, time.perf_counter() - started), arrays
 
 

@@ -64,6 +64,14 @@ def aspect_and_centre(
     body: BodyPlacement, height: float, regions: tuple[str, ...]
 ) -> tuple[float, NDArray[np.float64]]:
     section = body.section(height, regions)
+    if len(section) == 0 and "torso" not in regions:
+        # The labels follow the skinning weights, not anatomy: on some
+        # bodies the measured hip line lies just above the faces labelled
+        # hips (5.6 cm against 5.0 on the full preset's s047), and the
+        # section there is the torso's.
+        section = body.section(height, (*regions, "torso"))
+    if len(section) == 0:
+        raise ValueError(f"no section of the body's {regions} at height {height:.3f} m")
     across, depth = section @ body.right, section @ body.forward
     width, thickness = np.ptp(across), np.ptp(depth)
     centre = 0.5 * (across.max() + across.min()) * body.right
