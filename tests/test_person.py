@@ -199,3 +199,51 @@ def test_the_command_refuses_with_one_line_and_exit_2(
     assert f"does not look like a person: {seen}" in error
     assert "read as mm, up +z" in error
     assert not (tmp_path / "out").exists()
+
+
+def test_measure_takes_a_registration_made_before(
+    model: body.BodyModel,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """`sizer measure` on a registration folder measures its body without
+    fitting; on a raw scan, the body the registration fitted (and warns when
+    it did not converge)."""
+    import json
+    from types import SimpleNamespace
+
+    from sizer.cli import apps
+
+    betas = model.sample_betas(1, seed=4)
+    pose = torch.zeros(1, model.num_joints, 3, dtype=model.template.dtype)
+    pose[0, model.joint_names.index("left_knee"), 0] = 0.3
+    with torch.no_grad():
+        posed = model(betas=betas, pose=pose)
+    vertices, joints = posed.vertices[0].numpy(), posed.joints[0].numpy()
+    expected = body.measure(
+        vertices, model.faces.numpy(), joints, model.joint_names, model.region_labels.numpy()
+    ).as_dict()
+    folder = tmp_path / "registered"
+    folder.mkdir()
+    parameters = {"betas": betas[0].tolist(), "pose": pose[0].tolist(), "trans": [0.0] * 3}
+    (folder / "registration.json").write_text(json.dumps(parameters))
+    for where in (folder, folder / "registration.json"):
+        assert main(["measure", str(where), "--json"]) == 0
+        measured = json.loads(capsys.readouterr().out)
+        assert measured == pytest.approx(expected, abs=1e-3)
+
+    def registered(args: object, body_model: object) -> tuple[SimpleNamespace, None, None]:
+        fitted = SimpleNamespace(
+            body_vertices=vertices, joints=joints, converged=False, message="far off"
+        )
+        return fitted, None, None
+
+    monkeypatch.setattr(apps, "_register_scan", registered)
+    assert main(["measure", str(tmp_path / "scan.ply"), "--json"]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out) == pytest.approx(expected, abs=1e-3)
+    assert "did not converge: far off" in out.err
+    (folder / "registration.json").write_text(json.dumps({"betas": [0.0]}))
+    assert main(["measure", str(folder)]) == 2
+    assert "not a parse.json or registration.json" in capsys.readouterr().err

@@ -340,8 +340,9 @@ def test_register_and_measure_commands(
     back = (registered - to_body[:3, 3]) @ np.linalg.inv(to_body[:3, :3]).T
     errors = np.linalg.norm(back - capture.from_body(sample["registration"]), axis=1)
     assert errors.mean() <= 10.0
-    # Measured on the registered body: close to the true body's measures.
-    measured = _sizer("measure", str(scan_path), "--json")
+    # Measured on the registered body (the folder just written: no fit
+    # again): close to the true body's measures.
+    measured = _sizer("measure", str(out), "--json")
     assert measured.returncode == 0, measured.stderr
     values = json.loads(measured.stdout)
     truth = body.measure(

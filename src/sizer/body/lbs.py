@@ -22,6 +22,7 @@ __all__ = [
     "rigid_transforms",
     "shape_blend_shapes",
     "skin_body",
+    "unpose_offsets",
 ]
 
 
@@ -210,3 +211,23 @@ def skin_body(
     vertices = linear_blend_skinning(rest, weights, transforms)
     shift = trans.unsqueeze(1)
     return SkinnedBody(vertices + shift, posed_joints + shift, rest, transforms)
+
+
+def unpose_offsets(
+    weights: torch.Tensor, transforms: torch.Tensor, posed_offsets: torch.Tensor
+) -> torch.Tensor:
+    """`D` in the rest frame from offsets measured on the posed body: each
+    vertex's blended skinning rotation undone (skinning is linear in the
+    rest vertex, so `W(T + D) - W(T)` is that rotation times `D`).
+
+    Args:
+        weights: (V, J) skinning weights.
+        transforms: (B, J, 4, 4) from `rigid_transforms` (`SkinnedBody.transforms`).
+        posed_offsets: (B, V, 3) posed vertices minus the posed body's.
+
+    Returns:
+        (B, V, 3).
+    """
+    blended = torch.einsum("vj,bjrc->bvrc", weights, transforms[..., :3, :3])  # (B, V, 3, 3)
+    rest: torch.Tensor = torch.linalg.solve(blended, posed_offsets[..., None])[..., 0]
+    return rest

@@ -49,32 +49,42 @@ def _registered_mesh(path: Path, body: Any, out: Path | None = None) -> Any:
     return registration.vertices
 
 
-def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
-    """β, θ and the translation from --betas or --params (a parse.json);
-    θ and the translation from --params only."""
+def _read_parameters(path: Path, body: Any) -> tuple[Any, Any, Any]:
+    """β (S,), θ (J, 3) and the translation (3,) of a parse.json or a
+    registration.json (or the folder `sizer register` wrote it to), checked."""
     import numpy as np
 
     from sizer.apps.resize import check_betas
 
+    if path.is_dir():
+        path = path / "registration.json"
+    try:
+        values = json.loads(path.read_text())
+        betas, pose = values["betas"], np.asarray(values["pose"], dtype=np.float64)
+        trans = np.asarray(values["trans"], dtype=np.float64)
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"{path}: not a parse.json or registration.json ({error})") from None
+    joints = len(body.joint_names)
+    if pose.shape != (joints, 3) or trans.shape != (3,):
+        raise ValueError(
+            f"{path}: expected pose ({joints}, 3) and trans (3,), "
+            f"got {pose.shape} and {trans.shape}"
+        )
+    if not (np.all(np.isfinite(pose)) and np.all(np.abs(trans) < 1e3)):
+        raise ValueError(f"{path}: non-finite pose or a translation past 1 km")
+    try:
+        return check_betas(betas, body), pose, trans
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
+def _body_parameters(args: argparse.Namespace, body: Any) -> tuple[Any, Any, Any]:
+    """β, θ and the translation from --betas or --params (a parse.json);
+    θ and the translation from --params only."""
+    from sizer.apps.resize import check_betas
+
     if args.params is not None:
-        try:
-            values = json.loads(args.params.read_text())
-            betas, pose = values["betas"], np.asarray(values["pose"], dtype=np.float64)
-            trans = np.asarray(values["trans"], dtype=np.float64)
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"{args.params}: not a parse.json ({error})") from None
-        joints = len(body.joint_names)
-        if pose.shape != (joints, 3) or trans.shape != (3,):
-            raise ValueError(
-                f"{args.params}: expected pose ({joints}, 3) and trans (3,), "
-                f"got {pose.shape} and {trans.shape}"
-            )
-        if not (np.all(np.isfinite(pose)) and np.all(np.abs(trans) < 1e3)):
-            raise ValueError(f"{args.params}: non-finite pose or a translation past 1 km")
-        try:
-            return check_betas(betas, body), pose, trans
-        except ValueError as error:
-            raise ValueError(f"{args.params}: {error}") from None
+        return _read_parameters(args.params, body)
     return check_betas(args.betas or [0.0], body), None, None
 
 
@@ -234,14 +244,30 @@ def _register(args: argparse.Namespace) -> int:
 
 
 def _measure(args: argparse.Namespace) -> int:
+    import torch
+
     from sizer.body import measure
 
     body = _body_model(args)
-    registration, _, _ = _register_scan(args, body)
+    converged, message = True, ""
+    if args.scan.is_dir() or args.scan.suffix == ".json":
+        # A registration made before: its body, without fitting again.
+        betas, pose, trans = _read_parameters(args.scan, body)
+        with torch.no_grad():
+            posed = body(
+                betas=torch.as_tensor(betas, dtype=body.template.dtype)[None],
+                pose=torch.as_tensor(pose, dtype=body.template.dtype)[None],
+                trans=torch.as_tensor(trans, dtype=body.template.dtype)[None],
+            )
+        body_vertices, joints = posed.vertices[0].numpy(), posed.joints[0].numpy()
+    else:
+        registration, _, _ = _register_scan(args, body)
+        body_vertices, joints = registration.body_vertices, registration.joints
+        converged, message = registration.converged, registration.message
     measured = measure(
-        registration.body_vertices,
+        body_vertices,
         body.faces.numpy(),
-        registration.joints,
+        joints,
         body.joint_names,
         body.region_labels.numpy(),
     ).as_dict()
@@ -250,8 +276,8 @@ def _measure(args: argparse.Namespace) -> int:
     else:
         for name, value in measured.items():
             print(f"{name.removesuffix('_cm').replace('_', ' '):>15}: {value:6.1f} cm")
-    if not registration.converged:
-        print(f"sizer measure: warning: did not converge: {registration.message}", file=sys.stderr)
+    if not converged:
+        print(f"sizer measure: warning: did not converge: {message}", file=sys.stderr)
     return 0
 
 
@@ -397,12 +423,13 @@ def add_commands(commands: Any) -> None:
     measure = commands.add_parser(
         "measure",
         help="body measurements (cm) of a scan or registration",
-        description="Register SCAN (a raw scan or a mesh already registered to the body "
-        "model) and print the tape-measure body measurements of the body under it, in cm: "
-        "height, chest, underbust, waist, hip, thigh, knee, calf, upper arm, wrist, neck, "
-        "shoulder width, arm length, inseam.",
+        description="Register SCAN and print the tape-measure body measurements of the "
+        "body under it, in cm: height, chest, underbust, waist, hip, thigh, knee, calf, "
+        "upper arm, wrist, neck, shoulder width, arm length, inseam. SCAN may also be a "
+        "registration made before (the folder `sizer register` or `sizer parse` wrote, "
+        "its registration.json, or a parse.json): measured without fitting again.",
     )
-    measure.add_argument("scan", type=Path, help=scan_help)
+    measure.add_argument("scan", type=Path, help=f"{scan_help}; or a registration folder or .json")
     measure.add_argument("--json", action="store_true", help="print one JSON object")
     _scan_options(measure)
     measure.set_defaults(run=_measure)

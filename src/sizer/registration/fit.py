@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -106,6 +106,7 @@ class Stage:
     shape_prior: float
     scan_samples: int  # scan points pulled onto the body per step
     body_samples: int  # body vertices pulled onto the scan per step
+    shape_rate: float = 1.0  # β's learning rate over the pose's
 
 
 @dataclass(frozen=True)
@@ -118,8 +119,13 @@ class FitSettings:
 
     yaws: int = 8
     facing: Stage = Stage(25, 0.04, 0.05, 0.3, 0.0, 1e-3, 1500, 1500)
-    coarse: Stage = Stage(100, 0.02, 0.04, 0.15, 1e-3, 1e-3, 6000, 4000)
-    fine: Stage = Stage(80, 0.01, 0.02, 0.08, 2e-4, 5e-4, 12000, 4000)
+    # β moves 2.5 times faster than the pose after the facing search: at one
+    # rate the shape stopped short on bodies 2.5 σ tall or short (legs 3 cm
+    # short, the feet pointed to reach the floor: 12.8 mm from the true
+    # vertices, 2.0 mm at 2.5x). In the facing search itself the faster β
+    # ran away on a sparse one-sided cloud (scan -> registration 46 mm).
+    coarse: Stage = Stage(100, 0.02, 0.04, 0.15, 1e-3, 1e-3, 6000, 4000, shape_rate=2.5)
+    fine: Stage = Stage(80, 0.01, 0.02, 0.08, 2e-4, 5e-4, 12000, 4000, shape_rate=2.5)
     min_cosine: float = 0.3
     cloth_weight: float = 0.05  # of a scan point outside the body, off the skin regions
     pose_starts: int = 2  # starts in poses other than the A-pose, tried beside its headings
@@ -181,6 +187,7 @@ class ScanSurface:
 
     def __init__(self, scan: PreparedScan) -> None:
         self.scan = scan
+        self.normals = scan.normals
         if scan.faces is not None:
             self.bvh: MeshBVH | None = MeshBVH(scan.vertices, scan.faces)
             self.face_normals = face_normals(scan.vertices, scan.faces)
@@ -188,6 +195,29 @@ class ScanSurface:
         else:
             self.bvh = None
             self.tree = PointTree(scan.samples)
+
+    def facing_out_of(self, body_vertices: NDArray[np.float32], faces: NDArray[np.int32]) -> None:
+        """Turn the scan's normals (their sign untrusted) to point out of
+        `body_vertices` (V, 3), a body fitted inside it: the normal of each
+        scan face or sample is flipped where it disagrees with the body's at
+        the closest point. A body vertex on the side away from a one-sided
+        cloud then no longer matches the cloud's front, whose normal points
+        the other way (with unsigned normals the back of the body collapsed
+        onto the front)."""
+        body_bvh = MeshBVH(body_vertices, faces)
+        body_normals = face_normals(body_vertices, faces)
+        if self.bvh is not None:
+            assert self.scan.faces is not None
+            centres = self.scan.vertices[self.scan.faces].mean(axis=1)
+            found = body_bvh.closest_points(centres)
+            agree = np.einsum("fc,fc->f", self.face_normals, body_normals[found.face_ids])
+            self.face_normals = np.where(
+                (agree < 0)[:, None], -self.face_normals, self.face_normals
+            )
+        else:
+            found = body_bvh.closest_points(self.scan.samples)
+            agree = np.einsum("sc,sc->s", self.normals, body_normals[found.face_ids])
+            self.normals = np.where((agree < 0)[:, None], -self.normals, self.normals)
 
     def closest(
         self, points: NDArray[np.float32]
@@ -199,7 +229,7 @@ class ScanSurface:
         assert self.tree is not None
         near = self.tree.nearest(points, 1)
         index = near.indices[:, 0]
-        return self.scan.samples[index], near.distances[:, 0], self.scan.normals[index]
+        return self.scan.samples[index], near.distances[:, 0], self.normals[index]
 
     def signed(self, points: NDArray[np.float32]) -> NDArray[np.float32] | None:
         """Signed distances (negative inside), or None for a point cloud."""
@@ -323,7 +353,11 @@ def _run_stage(
     pose = pose.clone().requires_grad_(True)
     trans = trans.clone().requires_grad_(True)
     mask = torch.from_numpy(free_joints.astype(np.float32))[None, :, None]
-    optimiser = torch.optim.Adam([betas, pose, trans], lr=stage.learning_rate)
+    groups: list[dict[str, Any]] = [
+        {"params": [betas], "lr": stage.learning_rate * stage.shape_rate},
+        {"params": [pose, trans]},
+    ]
+    optimiser = torch.optim.Adam(groups, lr=stage.learning_rate)
     for _ in range(stage.steps):
         optimiser.zero_grad()
         vertices = model(betas=betas, pose=pose, trans=trans).vertices

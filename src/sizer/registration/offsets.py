@@ -12,7 +12,11 @@ smooth body and `c` the correspondences. λ falls from round to round, so
 the offsets first follow the scan coarsely and then in detail. Where the
 scan has holes no vertex has a correspondence and the Laplacian fills the
 offsets in from around the hole: the body's own shape shows through, and
-no offset is stretched across it.
+no offset is stretched across it. Beyond `fill_rings` edges of the nearest
+matched vertex the body is unseen (the far side of a one-sided cloud, a
+big hole): the offsets there are pulled to zero with `mu_unseen`, so the
+Laplacian does not drag the whole unseen side along with the seen edge of
+it (the back of a body seen from the front collapsed onto its front).
 """
 
 from __future__ import annotations
@@ -33,13 +37,17 @@ __all__ = ["OFFSETS", "OffsetSettings", "fit_offsets", "uniform_laplacian"]
 @dataclass(frozen=True)
 class OffsetSettings:
     """Attributes: Laplacian weights per round (falling); mu: the pull of
-    every offset towards zero; max_distance (m) and min_cosine reject
-    correspondences; sigma (m): the robust reweighting scale."""
+    every offset towards zero; mu_unseen: that pull on vertices more than
+    fill_rings edges from any matched vertex; max_distance (m) and
+    min_cosine reject correspondences; sigma (m): the robust reweighting
+    scale."""
 
     laplacian: tuple[float, ...] = (20.0, 12.0, 8.0, 5.0, 4.0)
     mu: float = 0.01
+    mu_unseen: float = 1.0
+    fill_rings: int = 1
     max_distance: float = 0.05
-    min_cosine: float = 0.3
+    min_cosine: float = 0.6
     sigma: float = 0.015
     iterations: int = 150
 
@@ -75,6 +83,20 @@ def _smoothness_matrix(laplacian: torch.Tensor) -> torch.Tensor:
         return csr
 
 
+def within_rings(
+    edges: NDArray[np.integer], seeds: NDArray[np.bool_], rings: int
+) -> NDArray[np.bool_]:
+    """(V,) the vertices at most `rings` edges (E, 2) from a vertex of
+    `seeds` (V,)."""
+    reached = seeds.copy()
+    for _ in range(rings):
+        grown = reached.copy()
+        grown[edges[reached[edges[:, 0]], 1]] = True
+        grown[edges[reached[edges[:, 1]], 0]] = True
+        reached = grown
+    return reached
+
+
 def _conjugate_gradient(
     apply: object, rhs: torch.Tensor, start: torch.Tensor, iterations: int
 ) -> torch.Tensor:
@@ -105,24 +127,32 @@ def fit_offsets(
     settings: OffsetSettings = OFFSETS,
 ) -> NDArray[np.float32]:
     """Offsets (V, 3) in the body's posed frame that move `body_vertices`
-    onto the scan."""
+    onto the scan; `surface`'s normals must face out of the body
+    (`ScanSurface.facing_out_of`)."""
     smooth = torch.from_numpy(body_vertices.astype(np.float64))
     smoothness_matrix = _smoothness_matrix(uniform_laplacian(faces, len(body_vertices)))
+    edges = mesh_edges(faces, len(body_vertices))
     offsets = torch.zeros_like(smooth)
     for weight in settings.laplacian:
         current = (smooth + offsets).numpy().astype(np.float32)
         points, distances, scan_normals = surface.closest(current)
         normals = vertex_normals(current, faces)
-        cosines = np.abs(np.einsum("vc,vc->v", normals, scan_normals))
+        # Signed: the scan's normals face out of this body (`facing_out_of`).
+        cosines = np.einsum("vc,vc->v", normals, scan_normals)
         valid = (distances < settings.max_distance) & (cosines > settings.min_cosine)
         robust = settings.sigma**2 / (settings.sigma**2 + distances.astype(np.float64) ** 2)
         weights = torch.from_numpy(np.where(valid, robust, 0.0))[:, None]
+        seen = within_rings(edges, valid, settings.fill_rings)
+        pull = torch.from_numpy(np.where(seen, settings.mu, settings.mu_unseen))[:, None]
 
         def apply(
-            x: torch.Tensor, weights: torch.Tensor = weights, weight: float = weight
+            x: torch.Tensor,
+            weights: torch.Tensor = weights,
+            weight: float = weight,
+            pull: torch.Tensor = pull,
         ) -> torch.Tensor:
             smoothness = smoothness_matrix @ x
-            result: torch.Tensor = weights * x + weight * smoothness + settings.mu * x
+            result: torch.Tensor = weights * x + weight * smoothness + pull * x
             return result
 
         target = torch.from_numpy(points.astype(np.float64)) - smooth

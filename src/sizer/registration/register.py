@@ -13,6 +13,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.body import BodyModel
+from sizer.body.lbs import unpose_offsets
 from sizer.geometry import MeshBVH, axis_angle_to_matrix, matrix_to_axis_angle, yaw_rotation
 from sizer.registration.fit import (
     FIT,
@@ -198,6 +199,7 @@ def register(
 
     started = time.perf_counter()
     surface = ScanSurface(scan)
+    surface.facing_out_of(body_fit.vertices, model_faces)
     posed_offsets = fit_offsets(body_fit.vertices, model_faces, surface, offsets)
     dtype = model.template.dtype
     betas = torch.as_tensor(body_fit.betas, dtype=dtype)[None]
@@ -205,11 +207,12 @@ def register(
     trans = torch.as_tensor(body_fit.trans, dtype=dtype)[None]
     with torch.no_grad():
         skinned = model.skin(betas, pose, trans)
-    # D lives in the rest frame: undo each vertex's blended skinning rotation.
-    blended = torch.einsum("vj,jab->vab", model.weights, skinned.transforms[0, :, :3, :3])
-    rest_offsets = torch.linalg.solve(
-        blended.double(), torch.from_numpy(posed_offsets.astype(np.float64))[..., None]
-    )[..., 0]
+    # D lives in the rest frame.
+    rest_offsets = unpose_offsets(
+        model.weights.double(),
+        skinned.transforms.double(),
+        torch.from_numpy(posed_offsets.astype(np.float64))[None],
+    )[0]
     seconds["offsets"] = time.perf_counter() - started
 
     # Into the body frame: turned about the (exact) up axis of the scan so
