@@ -16,7 +16,15 @@ captures here are bare, so every vertex is skin) and registered as
   bend can sit in the pelvis or the spine, so a few tens of degrees of
   "up" are no failure where the joints agree).
 
-    python benches/captures.py [--cases NAME...] [--seed 0]
+Clothed captures (`--dataset DIR`, a dataset of sewn outfits such as the
+full v2 packs unpacked, or `sizer data synth --preset tiny`): a sample's
+registration (SMPL+D of the draped outfit) moved into another pose
+(`sizer.body.poses.reposed`), captured the same ways and registered as
+clothing (not bare); the truth is the reposed registration, and the smooth
+body is compared with the sample's body in that pose (scan -> smooth body
+is left out: the scan is cloth).
+
+    python benches/captures.py [--cases NAME...] [--seed 0] [--dataset DIR [--sample 0]]
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import numpy as np
 
 from sizer import body
 from sizer.body import REGIONS
-from sizer.body.poses import named_pose, posed_subject
+from sizer.body.poses import Subject, named_pose, posed_subject, reposed
 from sizer.data.synth.capture import Capture, camera_cloud, hair_bun, scanner_mesh
 from sizer.data.synth.scan import scan_like
 from sizer.frames import UNITS
@@ -51,6 +59,7 @@ class Case:
     floor: bool = True
     bun: bool = False
     noise: float = 0.0
+    clothed: bool = False  # a sample of --dataset, reposed
 
 
 CASES = {
@@ -79,12 +88,32 @@ CASES = {
     "inches": Case(units="in"),
     "bun": Case(bun=True),
     "noise-2mm": Case(noise=0.002),
+    "clothed": Case(clothed=True),
+    "clothed-walk": Case(clothed=True, pose="walk"),
+    "clothed-arms-up": Case(clothed=True, pose="arms-up"),
+    "clothed-bend-forward": Case(clothed=True, pose="bend-forward", orientation="any", floor=False),
+    "clothed-one-camera": Case(clothed=True, kind="camera"),
+    "clothed-three-cameras": Case(clothed=True, kind="cameras", pose="walk"),
 }
 
 
-def capture(model: Any, case: Case, seed: int) -> tuple[Capture, np.ndarray, dict[str, Any]]:
-    """The capture and the true body (V, 3) in the body frame, and joints."""
-    subject = posed_subject(model, case.pose, case.shape)
+def clothed_subject(model: Any, sample: Any, pose: str) -> tuple[Subject, Subject]:
+    """A dataset sample's registration and body moved into `pose` (their
+    root as the sample's)."""
+    target = named_pose(model, pose)
+    target[0] = sample["pose"][0]
+    return reposed(model, sample["betas"], sample["pose"], sample["registration"], target)
+
+
+def capture(
+    model: Any, case: Case, seed: int, sample: Any = None
+) -> tuple[Capture, np.ndarray, dict[str, Any]]:
+    """The capture and the true registration (V, 3) in the body frame, and
+    joints; a clothed case needs a dataset `sample`."""
+    if case.clothed:
+        subject, _ = clothed_subject(model, sample, case.pose)
+    else:
+        subject = posed_subject(model, case.pose, case.shape)
     truth, joints = subject.vertices, subject.joints
     faces = model.faces.numpy().astype(np.int64)
     surface, surface_faces = truth, faces
@@ -133,12 +162,13 @@ def _worst_patch(points: np.ndarray, gaps: np.ndarray) -> tuple[float, int]:
     return float(means[worst]), worst * step
 
 
-def evaluate(model: Any, case: Case, seed: int) -> dict[str, Any]:
-    made, truth, joints = capture(model, case, seed)
+def evaluate(model: Any, case: Case, seed: int, sample: Any = None) -> dict[str, Any]:
+    made, truth, joints = capture(model, case, seed, sample)
+    true_body = truth if not case.clothed else clothed_subject(model, sample, case.pose)[1].vertices
     started = time.perf_counter()
     try:
-        # The captures are of the bare body: said so, as `sizer register --bare`.
-        registration = register(made.vertices, made.faces, body=model, bare=True)
+        # The bare captures are said to be so, as `sizer register --bare`.
+        registration = register(made.vertices, made.faces, body=model, bare=not case.clothed)
     except ValueError as error:
         return {"refused": str(error), "total": time.perf_counter() - started}
     total = time.perf_counter() - started
@@ -147,14 +177,13 @@ def evaluate(model: Any, case: Case, seed: int) -> dict[str, Any]:
     # In the body frame the true body is the scan's: compare the smooth body
     # with it directly (the bare scan's surface, holes and all).
     to_body = registration.scan_to_body
-    true_in_body = made.from_body(truth) @ to_body[:3, :3].T + to_body[:3, 3]
+    true_in_body = made.from_body(true_body) @ to_body[:3, :3].T + to_body[:3, 3]
     smooth = registration.body_vertices.astype(np.float64)
     gaps = MeshBVH(true_in_body, model.faces.numpy()).closest_points(smooth).distances
     # Up and facing: the root's rotation, fitted and true, in the capture.
     scale = np.cbrt(np.linalg.det(made.to_capture[:3, :3]))
-    true_root = (
-        made.to_capture[:3, :3] / scale @ axis_angle_to_matrix(named_pose(model, case.pose)[0])
-    )
+    root = np.asarray(sample["pose"][0]) if case.clothed else named_pose(model, case.pose)[0]
+    true_root = made.to_capture[:3, :3] / scale @ axis_angle_to_matrix(root)
     to_scan = np.linalg.inv(registration.scan_to_body[:3, :3])
     fitted_root = (
         to_scan / np.cbrt(np.linalg.det(to_scan)) @ axis_angle_to_matrix(registration.pose[0])
@@ -166,13 +195,17 @@ def evaluate(model: Any, case: Case, seed: int) -> dict[str, Any]:
     # And as the scan sees it: each scan point (not the floor) to the smooth
     # body, worst over 10 cm patches of the scan (soles and holes, unseen,
     # do not count here).
-    scan_in_body = made.vertices @ to_body[:3, :3].T + to_body[:3, 3]
-    on_person = MeshBVH(true_in_body, model.faces.numpy()).closest_points(scan_in_body).distances
-    seen = scan_in_body[on_person < 0.03]
-    seen_gaps = MeshBVH(smooth, model.faces.numpy()).closest_points(seen).distances
-    # About the body's own density (1 cm apart), so 64 neighbours span a patch.
-    thinned = np.random.default_rng(0).permutation(len(seen))[:15_000]
-    seen_patch, _ = _worst_patch(seen[thinned], seen_gaps[thinned])
+    seen_mean = seen_patch = float("nan")  # clothed: the scan is cloth, not the body
+    if not case.clothed:
+        scan_in_body = made.vertices @ to_body[:3, :3].T + to_body[:3, 3]
+        faces = model.faces.numpy()
+        on_person = MeshBVH(true_in_body, faces).closest_points(scan_in_body).distances
+        seen = scan_in_body[on_person < 0.03]
+        seen_gaps = MeshBVH(smooth, faces).closest_points(seen).distances
+        # About the body's own density (1 cm apart), so 64 neighbours span a patch.
+        thinned = np.random.default_rng(0).permutation(len(seen))[:15_000]
+        seen_patch, _ = _worst_patch(seen[thinned], seen_gaps[thinned])
+        seen_mean = float(seen_gaps.mean())
     fitted_joints = registration.to_scan(registration.joints)
     true_joints = made.from_body(np.stack([joints[name] for name in model.joint_names]))
     joint_error = np.linalg.norm(fitted_joints - true_joints, axis=1).mean()
@@ -184,7 +217,7 @@ def evaluate(model: Any, case: Case, seed: int) -> dict[str, Any]:
         "scan_p95": 1000 * float(np.percentile(registration.residuals, 95)),
         "body_mean": 1000 * float(gaps.mean()),
         "body_patch": 1000 * patch,
-        "seen_mean": 1000 * float(seen_gaps.mean()),
+        "seen_mean": 1000 * seen_mean,
         "seen_patch": 1000 * seen_patch,
         "patch_region": REGIONS[int(model.region_labels[patch_centre])],
         # In the capture's units: to millimetres.
@@ -201,8 +234,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dataset", help="a dataset of sewn outfits, for the clothed cases")
+    parser.add_argument("--sample", type=int, default=0, help="which of its samples")
     args = parser.parse_args()
     model = body.load()
+    sample = None
+    if args.dataset is not None:
+        from sizer.data import read_manifest
+
+        entry = read_manifest(args.dataset).samples[args.sample]
+        sample = dict(np.load(f"{args.dataset}/{entry.file}"))
+        print(f"clothed cases: {entry.id}\n")
+    elif any(CASES[name].clothed for name in args.cases):
+        args.cases = [name for name in args.cases if not CASES[name].clothed]
+        print("clothed cases left out: give --dataset\n")
     print(
         "| capture | points | "
         + " | ".join(PHASES)
@@ -213,7 +258,7 @@ def main() -> None:
     print("|---|---:|" + "---:|" * (len(PHASES) + 7))
     for name in args.cases:
         case = CASES[name]
-        row = evaluate(model, case, args.seed)
+        row = evaluate(model, case, args.seed, sample)
         if "refused" in row:
             print(f"| {name} | refused: {row['refused']} |", flush=True)
             continue
@@ -221,8 +266,12 @@ def main() -> None:
             f"| {name} | {row['points']} | "
             + " | ".join(f"{row[phase]:.1f}" for phase in PHASES)
             + f" | {row['total']:.1f} | {row['scan_mean']:.1f} / {row['scan_p95']:.1f} | "
-            f"{row['seen_mean']:.1f} / {row['seen_patch']:.1f} | "
-            f"{row['body_mean']:.1f} / {row['body_patch']:.1f} ({row['patch_region']}) | "
+            + (
+                "– | "
+                if np.isnan(row["seen_mean"])
+                else f"{row['seen_mean']:.1f} / {row['seen_patch']:.1f} | "
+            )
+            + f"{row['body_mean']:.1f} / {row['body_patch']:.1f} ({row['patch_region']}) | "
             f"{row['correspondence']:.1f} | "
             f"{row['joints']:.0f} | {row['up_error']:.0f} / {row['facing_error']:.0f} |",
             flush=True,

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sizer import body
-from sizer.body.poses import POSES, SHAPES, posed_subject, shape_betas
+from sizer.body.poses import POSES, SHAPES, named_pose, posed_subject, reposed, shape_betas
 from sizer.data.synth.capture import (
     ORIENTATIONS,
     camera_cloud,
@@ -173,3 +173,32 @@ def test_a_camera_sees_the_near_side_and_not_behind_an_occluder(model: body.Body
     inside = MeshBVH(vertices, faces).signed_distances(rays.reshape(-1, 3).astype(np.float32))
     assert (inside.reshape(len(on_wall), -1) > -0.005).all()
     assert len(on_wall) > 1000
+
+
+def test_an_smpl_d_mesh_is_reposed_with_its_offsets(model: body.BodyModel) -> None:
+    """`reposed` against the model itself: a mesh made as M(β, θ, D) moved to
+    θ' is M(β, θ', D), offsets and all (rest-frame D recovered from the
+    posed mesh by `lbs.unpose_offsets`)."""
+    import torch
+
+    rng = np.random.default_rng(5)
+    betas = model.sample_betas(1, seed=5)[0].double().numpy()
+    pose = named_pose(model, "walk") + rng.normal(0.0, 0.05, (model.num_joints, 3))
+    offsets = rng.normal(0.0, 0.004, (model.num_vertices, 3))
+    dtype = model.template.dtype
+
+    def made(theta: np.ndarray, with_offsets: bool) -> np.ndarray:
+        with torch.no_grad():
+            out = model(
+                betas=torch.as_tensor(betas, dtype=dtype)[None],
+                pose=torch.as_tensor(theta, dtype=dtype)[None],
+                offsets=torch.as_tensor(offsets, dtype=dtype)[None] if with_offsets else None,
+            )
+        return out.vertices[0].double().numpy()
+
+    target = named_pose(model, "bend-forward")
+    mesh, smooth = reposed(model, betas, pose, made(pose, True), target)
+    np.testing.assert_allclose(mesh.vertices, made(target, True), atol=2e-5)
+    np.testing.assert_allclose(smooth.vertices, made(target, False), atol=2e-5)
+    same, _ = reposed(model, betas, pose, made(pose, True), pose)
+    np.testing.assert_allclose(same.vertices, made(pose, True), atol=2e-5)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["POSES", "SHAPES", "Subject", "named_pose", "posed_subject", "shape_betas"]
+__all__ = ["POSES", "SHAPES", "Subject", "named_pose", "posed_subject", "reposed", "shape_betas"]
 
 A_POSE_ARMS = math.radians(48.0)  # the zero pose's arms below horizontal
 
@@ -164,3 +164,36 @@ def posed_subject(body: Any, pose: str = "a-pose", shape: str = "mean") -> Subje
         )
     joints = {name: out.joints[0, i].double().numpy() for i, name in enumerate(body.joint_names)}
     return Subject(out.vertices[0].double().numpy(), joints)
+
+
+def reposed(
+    body: Any,
+    betas: NDArray[np.floating[Any]],
+    pose: NDArray[np.floating[Any]],
+    vertices: NDArray[np.floating[Any]],
+    new_pose: NDArray[np.floating[Any]],
+) -> tuple[Subject, Subject]:
+    """An SMPL+D mesh `vertices` (V, 3) of `body` in `pose` (J, 3) with
+    shape `betas` (S,) (a registration, a clothed sample; no translation),
+    moved to `new_pose` (J, 3): its offsets from the smooth body taken to
+    the rest frame and skinned again. Returns (the reposed mesh, the
+    smooth body in `new_pose`). Clothing follows the body as SMPL+D
+    does: loose cloth between the legs moves with the nearer leg."""
+    import torch
+
+    from sizer.body.lbs import unpose_offsets
+
+    dtype = torch.float64
+    shape = torch.as_tensor(np.asarray(betas), dtype=dtype)[None]
+    old = body.skin(shape, torch.as_tensor(np.asarray(pose), dtype=dtype)[None])
+    posed_offsets = torch.as_tensor(np.asarray(vertices), dtype=dtype)[None] - old.vertices.double()
+    offsets = unpose_offsets(body.weights.double(), old.transforms.double(), posed_offsets)
+    target = torch.as_tensor(np.asarray(new_pose), dtype=dtype)[None]
+    with torch.no_grad():
+        smooth = body(betas=shape, pose=target)
+        mesh = body(betas=shape, pose=target, offsets=offsets)
+    joints = {name: smooth.joints[0, i].double().numpy() for i, name in enumerate(body.joint_names)}
+    return (
+        Subject(mesh.vertices[0].double().numpy(), joints),
+        Subject(smooth.vertices[0].double().numpy(), joints),
+    )
