@@ -194,7 +194,8 @@ def test_an_smpl_d_mesh_is_reposed_with_its_offsets(model: body.BodyModel) -> No
                 pose=torch.as_tensor(theta, dtype=dtype)[None],
                 offsets=torch.as_tensor(offsets, dtype=dtype)[None] if with_offsets else None,
             )
-        return out.vertices[0].double().numpy()
+        vertices: np.ndarray = out.vertices[0].double().numpy()
+        return vertices
 
     target = named_pose(model, "bend-forward")
     mesh, smooth = reposed(model, betas, pose, made(pose, True), target)
