@@ -3,15 +3,19 @@ them unpacked together.
 
     sizer data unpack datasets/full-v2/*.pack --out /tmp/full-v2-check --workers 2
     sizer data card /tmp/full-v2-check > /tmp/card.md
-    python datasets/full-v2/make_readme.py datasets/full-v2 /tmp/card.md "Unpacking ... took ..."
+    python datasets/full-v2/make_readme.py datasets/full-v2 /tmp/card.md "Unpacking ... took ..." \
+        [--code-note "why the changes listed leave the drapes alike" ...]
 
 The third argument is the sentence on how long unpacking took (measured,
-so written by whoever measured it).
+so written by whoever measured it); the code notes say, for the changes to
+the sample-making code between the packs' commits that the README lists,
+why they leave the drapes alike (give every earlier pack's notes again).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import subprocess
 from pathlib import Path
 
@@ -86,26 +90,30 @@ DRAPE_CODE = ("src/sizer/data/synth", "src/sizer/patterns", "src/sizer/garments"
 
 
 def _same_drapes(commits: list[str]) -> str:
-    """A sentence on whether the packs' generator commits drape alike: the
-    code that makes a sample (`DRAPE_CODE`) unchanged between them."""
-    if len(commits) < 2:
+    """Whether the packs' generator commits (in pack order) drape alike: the
+    files of the code that makes a sample (`DRAPE_CODE`) changed from each
+    commit to the next, if any."""
+    unique = list(dict.fromkeys(commits))
+    if len(unique) < 2:
         return "One generator commit so far."
-    first = commits[0]
-    changed = [
-        later
-        for later in commits[1:]
-        if subprocess.run(
-            ["git", "diff", "--quiet", first, later, "--", *DRAPE_CODE], check=False
-        ).returncode
-        != 0
-    ]
-    if not changed:
+    changes = []
+    for before, after in itertools.pairwise(unique):
+        names = subprocess.run(
+            ["git", "diff", "--name-only", before, after, "--", *DRAPE_CODE],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.split()
+        if names:
+            listed = ", ".join(f"`{name}`" for name in names)
+            changes.append(f"- `{before[:7]}` → `{after[:7]}`: {listed}")
+    if not changes:
         return (
             f"The code that makes a sample ({', '.join(f'`{path}`' for path in DRAPE_CODE)}) "
             "is the same at every generator commit above."
         )
-    return f"The code that makes a sample differs from `{first}`'s at: " + ", ".join(
-        f"`{commit}`" for commit in changed
+    return "The code that makes a sample changed between the packs' commits in:\n\n" + "\n".join(
+        changes
     )
 
 
@@ -114,6 +122,13 @@ def main() -> None:
     parser.add_argument("folder", type=Path)
     parser.add_argument("card", type=Path, help="`sizer data card` of all packs unpacked")
     parser.add_argument("unpack_note", help="how long unpacking all packs took, measured")
+    parser.add_argument(
+        "--code-note",
+        action="append",
+        default=[],
+        help="why a change between the packs' commits leaves the drapes alike (repeatable; "
+        "kept in the README with the changes)",
+    )
     args = parser.parse_args()
     packs = sorted(args.folder.glob("*.pack"))
     rows, ids, failed = [], set(), {}
@@ -128,8 +143,9 @@ def main() -> None:
             f"{size / 1e3 / max(count, 1):.1f} KB | `{header.source.get('commit')}` | "
             f"{generator['preset']}, seed {generator['seed']}, generator v{generator['version']} |"
         )
-    commits = sorted({row.split("`")[3] for row in rows})
-    text_commits = _same_drapes(commits)
+    text_commits = _same_drapes([row.split("`")[3] for row in rows])
+    if args.code_note:
+        text_commits += "\n\n" + "\n\n".join(args.code_note)
     total = len(plan("full", 0, body.default_body()))
     failed_lines = "\n".join(
         f"- `{sample}`: {record['failed']}" for sample, record in sorted(failed.items())
