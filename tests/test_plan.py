@@ -142,3 +142,26 @@ def test_full_plan_draws_one_design_per_outfit(
     assert all(len(seeds) == 1 and None not in seeds for seeds in by_outfit.values())
     assert len({next(iter(seeds)) for seeds in by_outfit.values()}) == len(by_outfit)
     assert all(outfit.variation_seed is None for _, outfit in plan("tiny", 0, model))
+
+
+def test_the_hip_section_of_a_body_whose_hips_end_below_the_hip_line(
+    full_plan: list[tuple[SampleEntry, Outfit]],
+) -> None:
+    """The full preset's s047: its measured hip line lies 6 mm above the
+    faces labelled hips, so the section through hips and thighs there is
+    empty; the skirt's aspect comes from the torso's section instead."""
+    from sizer.data.synth.outfit import subject
+    from sizer.patterns.placement.body import BodyPlacement
+    from sizer.patterns.placement.moulds import aspect_and_centre
+
+    model = body.load("default")
+    _, outfit = next(item for item in full_plan if item[0].id == "s047_t-shirt-M_skirt-M")
+    _, _, vertices, joints, faces = subject(model, outfit)
+    placement = BodyPlacement.of(vertices, faces, joints, model.joint_names, model.region_labels)
+    hip = placement.measurements.landmarks.hip
+    assert len(placement.section(hip, ("hips", "thigh"))) == 0
+    aspect, centre = aspect_and_centre(placement, hip, ("hips", "thigh"))
+    assert 0.4 < aspect < 1.0  # deeper than nothing, narrower than round
+    assert np.isfinite(centre).all()
+    with pytest.raises(ValueError, match="no section of the body's"):
+        aspect_and_centre(placement, hip + 2.0, ("hips", "thigh"))

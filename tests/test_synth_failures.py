@@ -126,26 +126,3 @@ def test_a_fault_in_the_code_leaves_the_sample_for_the_run_after_the_fix(
     assert not (tmp_path / broken.file).exists()
     generate._log_timings(tmp_path, iter([made]))
     assert read_timings(tmp_path).failed == {}
-
-
-def test_the_hip_section_of_a_body_whose_hips_end_below_the_hip_line() -> None:
-    """The full preset's s047: its measured hip line lies 6 mm above the
-    faces labelled hips, so the section through hips and thighs there is
-    empty; the skirt's aspect comes from the torso's section instead."""
-    import numpy as np
-
-    from sizer.data.synth.outfit import subject
-    from sizer.patterns.placement.body import BodyPlacement
-    from sizer.patterns.placement.moulds import aspect_and_centre
-
-    model = body.load("default")
-    _, outfit = next(item for item in plan("full", 0, model) if item[0].id.startswith("s047"))
-    _, _, vertices, joints, faces = subject(model, outfit)
-    placement = BodyPlacement.of(vertices, faces, joints, model.joint_names, model.region_labels)
-    hip = placement.measurements.landmarks.hip
-    assert len(placement.section(hip, ("hips", "thigh"))) == 0
-    aspect, centre = aspect_and_centre(placement, hip, ("hips", "thigh"))
-    assert 0.4 < aspect < 1.0  # deeper than nothing, narrower than round
-    assert np.isfinite(centre).all()
-    with pytest.raises(ValueError, match="no section of the body's"):
-        aspect_and_centre(placement, hip + 2.0, ("hips", "thigh"))
