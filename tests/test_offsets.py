@@ -13,9 +13,9 @@ import torch
 
 from sizer import body
 from sizer.geometry import mesh_edges, vertex_normals
-from sizer.registration.fit import ScanSurface
 from sizer.registration.offsets import fit_offsets, within_rings
 from sizer.registration.scan import PreparedScan
+from sizer.registration.surface import ScanSurface
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.geometry import mesh_edges, vertex_normals
-from sizer.registration.fit import ScanSurface
+from sizer.registration.surface import ScanSurface
 
 __all__ = ["OFFSETS", "OffsetSettings", "fit_offsets", "uniform_laplacian"]
 

@@ -15,17 +15,12 @@ from numpy.typing import NDArray
 from sizer.body import BodyModel
 from sizer.body.lbs import unpose_offsets
 from sizer.geometry import MeshBVH, axis_angle_to_matrix, matrix_to_axis_angle, yaw_rotation
-from sizer.registration.fit import (
-    FIT,
-    FitSettings,
-    ScanSurface,
-    fit_body,
-    fit_steps,
-)
+from sizer.registration.fit import FIT, FitSettings, fit_body, fit_steps
 from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
 from sizer.registration.orient import find_up
 from sizer.registration.person import check_person
 from sizer.registration.scan import PreparedScan, prepare_scan
+from sizer.registration.surface import ScanSurface
 
 if TYPE_CHECKING:
     import trimesh
