@@ -5,14 +5,16 @@ Three stages, each Adam over the model's parameters against robust
 found anew every step with the Rust kernels and rejected when too far or
 when the normals disagree:
 
-1. **facing**: the body is tried turned to `yaws` headings about the up
-   axis, each fitted briefly (rotation, translation, shape; the pose held
-   at the model's rest pose), and the heading that fits best is kept. A
-   body seen from behind fits a chamfer almost as well as from the front
-   (on one of the tiny preset's subjects the back won by 15 %), so the
-   feet decide the side first: a standing person's feet reach forward of
-   the shins (4-10 cm on every capture tried), and only headings within
-   90° of that direction are tried.
+1. **facing**: the body is tried in the A-pose turned to `yaws` headings
+   about the up axis and in each other pose of `sizer.body.poses` at its
+   best heading (`orient.rank_hypotheses`), each fitted briefly
+   (rotation, translation, shape; the limbs held in the start pose); the
+   best few go on, and the start that fits best is kept. A body seen from
+   behind fits a chamfer almost as well as from the front (on one of the
+   tiny preset's subjects the back won by 15 %), so the feet decide the
+   side first: a standing person's feet reach forward of the shins (4-10
+   cm on every capture tried), and only headings within 90° of that
+   direction are tried.
 2. **coarse**: rotation, translation, shape and the pose of the trunk,
    hips, shoulders and knees, under a strong pose prior.
 3. **fine**: every joint, a weaker prior, tighter rejection.
@@ -26,8 +28,10 @@ out only a little.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -59,6 +63,8 @@ __all__ = [
     "fit_steps",
 ]
 
+logger = logging.getLogger(__name__)
+
 # Regions usually uncovered: the body is pulled onto the scan there even
 # where it lies inside it.
 SKIN = ("head", "hand", "lower_arm", "foot")
@@ -75,6 +81,9 @@ STATURES = (1.2, 2.2)
 # Another pose's start must fit this much better than the A-pose's to win
 # the facing search.
 POSE_MARGIN = 0.2
+# ... or leave less than half the share of the scan farther than FAR where
+# the A-pose's leaves more than this.
+POSE_FAR_SHARE = 0.05
 # Joints posed in the coarse stage (the trunk and the limbs' first joints).
 COARSE_JOINTS = (
     "spine1",
@@ -114,8 +123,11 @@ class FitSettings:
     """Attributes: yaws tried in the facing search; the three stages;
     min_cosine: correspondences whose normals make a smaller |cos| are
     dropped (|·|: a scan's orientation is not trusted); pose_starts: how
-    many of the best starts in other poses (`orient.rank_hypotheses`) the
-    facing search fits beside the A-pose's."""
+    many other poses (`orient.rank_hypotheses`, each at its best heading)
+    the facing search starts from beside the A-pose's headings;
+    facing_probe, facing_keep: every start is fitted for the first
+    `facing_probe` steps of the facing stage, and only the `facing_keep`
+    best (and the best A-pose start) go on for the rest."""
 
     yaws: int = 8
     facing: Stage = Stage(25, 0.04, 0.05, 0.3, 0.0, 1e-3, 1500, 1500)
@@ -128,7 +140,12 @@ class FitSettings:
     fine: Stage = Stage(80, 0.01, 0.02, 0.08, 2e-4, 5e-4, 12000, 4000, shape_rate=2.5)
     min_cosine: float = 0.3
     cloth_weight: float = 0.05  # of a scan point outside the body, off the skin regions
-    pose_starts: int = 2  # starts in poses other than the A-pose, tried beside its headings
+    # Every other pose: the chamfer ranking put a clothed body bent forward
+    # 8th, behind two sits and two arms-up; ten steps of fitting put it
+    # first by far (0.49 against 0.67).
+    pose_starts: int = 5
+    facing_probe: int = 10
+    facing_keep: int = 4
 
 
 FIT = FitSettings()
@@ -141,7 +158,8 @@ class BodyFit:
     trans: (3,).
     vertices: (V, 3) the fitted body; joints: (J, 3).
     yaw: heading (rad about +z) the facing search chose; yaws: the
-        headings tried and yaw_scores their fit errors.
+        headings of every start and yaw_scores their fit errors (of the
+        starts dropped after the probe steps, the error there).
     start_pose: the name of the pose the chosen start was in
         (`sizer.body.poses.POSES`).
     seconds: wall time per stage.
@@ -162,6 +180,10 @@ class BodyFit:
 FOOT_BAND = 0.07  # m above the lowest scan point: the feet
 SHIN_BAND = (0.2, 0.4)  # m: the shins
 MIN_FOOT_REACH = 0.02  # m: a smaller reach says nothing about the facing
+# Feet seen this little say nothing either: a standing person's feet hold
+# 1.8-4.8 % of a capture's samples; a three-camera cloud of a walking step
+# in trousers 0.5-1.1 %, and there the feet pointed 157° off on one seed.
+MIN_FOOT_SHARE = 0.015
 
 
 def feet_forward(samples: NDArray[np.float32]) -> NDArray[np.float64] | None:
@@ -171,7 +193,7 @@ def feet_forward(samples: NDArray[np.float32]) -> NDArray[np.float64] | None:
     heights = samples[:, 2] - samples[:, 2].min()
     feet = heights < FOOT_BAND
     shins = (heights > SHIN_BAND[0]) & (heights < SHIN_BAND[1])
-    if feet.sum() < 20 or shins.sum() < 20:
+    if feet.sum() < MIN_FOOT_SHARE * len(samples) or shins.sum() < 20:
         return None
     reach = samples[feet, :2].mean(axis=0) - samples[shins, :2].mean(axis=0)
     length = float(np.linalg.norm(reach))
@@ -288,11 +310,14 @@ def _run_stage(
     precision: torch.Tensor,
     progress: Progress | None,
     start_pose: torch.Tensor | None = None,
+    prune: tuple[int, Callable[[torch.Tensor], list[int]]] | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Adam over (betas, pose, trans) of a batch; joints not in
     `free_joints` keep their pose (joint 0, the global rotation, is always
     free). The pose prior pulls towards `start_pose` (B, J, 3) (default:
-    the A-pose, zero)."""
+    the A-pose, zero). `prune` = (step, choose): after that many steps
+    only the bodies `choose(vertices (B, V, 3))` names go on, their
+    optimiser state kept; the batch returned is theirs, in that order."""
     centre = torch.zeros_like(pose) if start_pose is None else start_pose
     betas = betas.clone().requires_grad_(True)
     pose = pose.clone().requires_grad_(True)
@@ -303,7 +328,12 @@ def _run_stage(
         {"params": [pose, trans]},
     ]
     optimiser = torch.optim.Adam(groups, lr=stage.learning_rate)
-    for _ in range(stage.steps):
+    for step in range(stage.steps):
+        if prune is not None and step == prune[0]:
+            with torch.no_grad():
+                kept = torch.tensor(prune[1](model(betas=betas, pose=pose, trans=trans).vertices))
+            centre = centre[kept]
+            betas, pose, trans = _select(optimiser, (betas, pose, trans), kept)
         optimiser.zero_grad()
         vertices = model(betas=betas, pose=pose, trans=trans).vertices
         loss = objective(vertices, stage)
@@ -316,6 +346,27 @@ def _run_stage(
         if progress is not None:
             progress.update(1)
     return betas.detach(), pose.detach(), trans.detach()
+
+
+def _select(
+    optimiser: torch.optim.Adam, parameters: tuple[torch.Tensor, ...], kept: torch.Tensor
+) -> tuple[torch.Tensor, ...]:
+    """The batch rows `kept` of each parameter, as new parameters of
+    `optimiser` with their Adam moments (the step count is shared)."""
+    chosen = []
+    replaced: dict[int, torch.Tensor] = {}
+    for parameter in parameters:
+        row = parameter.detach()[kept].clone().requires_grad_(True)
+        state = optimiser.state.pop(parameter, {})
+        optimiser.state[row] = {
+            key: value[kept].clone() if key.startswith("exp_avg") else value
+            for key, value in state.items()
+        }
+        chosen.append(row)
+        replaced[id(parameter)] = row
+    for group in optimiser.param_groups:
+        group["params"] = [replaced[id(parameter)] for parameter in group["params"]]
+    return tuple(chosen)
 
 
 def _stature_hint(scan: PreparedScan) -> str:
@@ -384,8 +435,13 @@ def fit_body(
     starts = [(yaw, "a-pose") for yaw in yaws]
     if settings.pose_starts > 0:
         ranked = rank_hypotheses(model, scan, [np.array([0.0, 0.0, 1.0])], forward=feet, seed=seed)
-        others = [(h.yaw, h.pose) for h in ranked if h.pose != "a-pose"]
-        starts += others[: settings.pose_starts]
+        # One start per pose (its best heading): two headings of one pose
+        # 9° apart are one start twice, and crowded out the pose that fits.
+        best_yaws: dict[str, float] = {}
+        for hypothesis in ranked:
+            if hypothesis.pose != "a-pose" and hypothesis.pose not in best_yaws:
+                best_yaws[hypothesis.pose] = hypothesis.yaw
+        starts += [(yaw, name) for name, yaw in list(best_yaws.items())[: settings.pose_starts]]
     batch = len(starts)
     betas = torch.zeros(batch, model.num_betas, dtype=dtype)
     start_pose = torch.stack(
@@ -398,26 +454,79 @@ def fit_body(
     pose = start_pose.clone()
     only_global = np.zeros(joints, dtype=bool)
     only_global[0] = True
+    # Every start is fitted `facing_probe` steps, the best few the rest
+    # (scored as in the final choice: every scan point with full weight).
+    scores = [math.inf] * len(starts)
+    kept = list(range(len(starts)))
+
+    def survivors(vertices: torch.Tensor) -> list[int]:
+        scores[:] = objective(vertices, settings.facing, clothed=False).tolist()
+        order = [int(index) for index in np.argsort(scores)]
+        chosen = order[: settings.facing_keep]
+        best_a_pose = next(index for index in order if starts[index][1] == "a-pose")
+        kept[:] = chosen if best_a_pose in chosen else [*chosen, best_a_pose]
+        return kept
+
     betas, pose, trans = _run_stage(
-        model, objective, settings.facing, betas, pose, trans, only_global, precision, progress
+        model,
+        objective,
+        settings.facing,
+        betas,
+        pose,
+        trans,
+        only_global,
+        precision,
+        progress,
+        prune=(settings.facing_probe, survivors) if len(starts) > settings.facing_keep else None,
     )
     with torch.no_grad():
         vertices = model(betas=betas, pose=pose, trans=trans).vertices
-        scores = objective(vertices, settings.facing, clothed=False).tolist()
-    best = int(np.argmin(scores))
-    a_pose = [index for index, (_, name) in enumerate(starts) if name == "a-pose"]
-    best_a_pose = min(a_pose, key=lambda index: scores[index])
-    if scores[best] > (1.0 - POSE_MARGIN) * scores[best_a_pose]:
+        final = objective(vertices, settings.facing, clothed=False).tolist()
+    for index, score in zip(kept, final, strict=True):
+        scores[index] = score
+    faces = model.faces.numpy().astype(np.int32)
+    far_shares = [
+        float(np.mean(MeshBVH(body.numpy(), faces).closest_points(scan.samples).distances > FAR))
+        for body in vertices
+    ]
+
+    for row, index in enumerate(kept):
+        yaw, name = starts[index]
+        logger.debug(
+            "facing: %s at %.0f°: error %.4f, %.1f %% of the scan over %.0f cm away",
+            name,
+            math.degrees(yaw),
+            scores[index],
+            100 * far_shares[row],
+            100 * FAR,
+        )
+
+    def best_of(rows: list[int]) -> int:
+        return min(rows, key=lambda row: scores[kept[row]])
+
+    in_a_pose = [row for row, index in enumerate(kept) if starts[index][1] == "a-pose"]
+    best = best_of(in_a_pose)
+    other_rows = [row for row in range(len(kept)) if row not in in_a_pose]
+    if other_rows:
         # Scans are mostly taken in the A-pose, and another start that fits
         # barely better pulls the fit towards its own pose: a T-pose start
         # won an A-posed bare scan by 8 % and left the body 5.2 mm off it,
-        # against 2.4 mm from the A-pose.
-        best = best_a_pose
+        # against 2.4 mm from the A-pose. So another pose must fit much
+        # better, or reach what the A-pose leaves out: raised arms in a tee
+        # scored within 2 % of the A-pose (the robust distance saturates),
+        # but the A-pose left 12 % of the scan over 10 cm away and the
+        # arms-up start 0.1 % (its error was higher than a T-pose's that
+        # left 12 %).
+        reaching = min(other_rows, key=lambda row: far_shares[row])
+        fitting = best_of(other_rows)
+        if far_shares[best] > POSE_FAR_SHARE and far_shares[reaching] < 0.5 * far_shares[best]:
+            best = reaching
+        elif scores[kept[fitting]] <= (1.0 - POSE_MARGIN) * scores[kept[best]]:
+            best = fitting
+    chosen_start = starts[kept[best]]
+    start_pose = start_pose[kept]
     seconds["facing"] = time.perf_counter() - started
-    faces = model.faces.numpy().astype(np.int32)
-    far = float(
-        np.mean(MeshBVH(vertices[best].numpy(), faces).closest_points(scan.samples).distances > FAR)
-    )
+    far = far_shares[best]
     if far > NOT_A_PERSON:
         raise ValueError(
             f"the scan does not look like a person: the best body fit leaves {100 * far:.0f} % "
@@ -456,9 +565,9 @@ def fit_body(
         trans=fitted_trans[0].numpy().astype(np.float32),
         vertices=out.vertices[0].numpy().astype(np.float32),
         joints=out.joints[0].numpy().astype(np.float32),
-        yaw=starts[best][0],
+        yaw=chosen_start[0],
         yaws=[yaw for yaw, _ in starts],
         yaw_scores=[float(score) for score in scores],
-        start_pose=starts[best][1],
+        start_pose=chosen_start[1],
         seconds=seconds,
     )
