@@ -18,7 +18,7 @@ import torch
 import trimesh
 
 from sizer import body, garments, io
-from sizer.body.poses import posed_subject
+from sizer.body.poses import named_pose, posed_subject, reposed
 from sizer.data import read_manifest
 from sizer.data.synth.capture import Capture, camera_cloud, depth_cloud, scanner_mesh
 from sizer.data.synth.scan import scan_like
@@ -299,6 +299,31 @@ def test_a_heavy_bare_body_is_reached_by_the_smooth_body(model: body.BodyModel) 
     ]
     assert 1000 * max(patches) <= 10.0
     assert 1000 * registration.residuals.mean() <= 3.0
+
+
+def test_a_clothed_person_with_raised_arms_registers(
+    model: body.BodyModel, samples: list[Any]
+) -> None:
+    """A sewn tee and trousers moved into the arms-up pose: the A-pose start
+    scored within 2 % of the arms-up one and, kept, left the arms down
+    (scan -> registration 38 mm, 350 mm from the true vertices)."""
+    sample = samples[0]
+    target = named_pose(model, "arms-up")
+    target[0] = sample["pose"][0]
+    clothed, smooth = reposed(
+        model, sample["betas"], sample["pose"], sample["registration"], target
+    )
+    faces = model.faces.numpy()
+    capture = scanner_mesh(*scan_like(clothed.vertices, faces, seed=4), clothed.joints, seed=4)
+    registration = register(capture.vertices, capture.faces, body=model)
+    assert 1000 * registration.residuals.mean() <= 3.0
+    assert _errors(registration, capture, clothed.vertices).mean() <= 10.0
+    wrists = [model.joint_names.index(name) for name in ("left_wrist", "right_wrist")]
+    fitted = registration.to_scan(registration.joints[wrists])
+    true = capture.from_body(
+        np.stack([smooth.joints[name] for name in ("left_wrist", "right_wrist")])
+    )
+    assert np.linalg.norm(fitted - true, axis=1).max() <= 40.0  # mm
 
 
 def test_three_depth_cameras_see_a_walking_person(model: body.BodyModel) -> None:

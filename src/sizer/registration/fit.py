@@ -58,6 +58,7 @@ __all__ = [
     "BodyFit",
     "FitSettings",
     "Progress",
+    "choose_start",
     "feet_forward",
     "fit_body",
     "fit_steps",
@@ -369,6 +370,37 @@ def _select(
     return tuple(chosen)
 
 
+def choose_start(poses: list[str], errors: list[float], far_shares: list[float]) -> int:
+    """The start the fit goes on from, of starts in `poses` (names of
+    `sizer.body.poses`, one "a-pose" at least) with their facing-stage
+    `errors` and the share of the scan each leaves farther than `FAR`.
+
+    Scans are mostly taken in the A-pose, and another start that fits
+    barely better pulls the fit towards its own pose: a T-pose start won an
+    A-posed bare scan by 8 % and left the body 5.2 mm off it, against 2.4
+    mm from the A-pose. So the best A-pose start is kept unless another
+    reaches what it leaves out (it leaves over `POSE_FAR_SHARE` of the
+    scan far away, the other under half of that: raised arms in a tee
+    scored within 2 % of the A-pose, the robust distance saturating, but
+    the A-pose left 12 % of the scan over 10 cm away and the arms-up start
+    0.1 %), or fits better by `POSE_MARGIN`.
+    """
+    in_a_pose = [row for row, name in enumerate(poses) if name == "a-pose"]
+    if not in_a_pose:
+        raise ValueError("no start in the A-pose")
+    best = min(in_a_pose, key=lambda row: errors[row])
+    others = [row for row in range(len(poses)) if row not in in_a_pose]
+    if not others:
+        return best
+    reaching = min(others, key=lambda row: far_shares[row])
+    if far_shares[best] > POSE_FAR_SHARE and far_shares[reaching] < 0.5 * far_shares[best]:
+        return reaching
+    fitting = min(others, key=lambda row: errors[row])
+    if errors[fitting] <= (1.0 - POSE_MARGIN) * errors[best]:
+        return fitting
+    return best
+
+
 def _stature_hint(scan: PreparedScan) -> str:
     """What a refusal adds when the scan's height is beyond the body's."""
     height = float(np.ptp(scan.samples[:, 2]))
@@ -501,28 +533,9 @@ def fit_body(
             100 * FAR,
         )
 
-    def best_of(rows: list[int]) -> int:
-        return min(rows, key=lambda row: scores[kept[row]])
-
-    in_a_pose = [row for row, index in enumerate(kept) if starts[index][1] == "a-pose"]
-    best = best_of(in_a_pose)
-    other_rows = [row for row in range(len(kept)) if row not in in_a_pose]
-    if other_rows:
-        # Scans are mostly taken in the A-pose, and another start that fits
-        # barely better pulls the fit towards its own pose: a T-pose start
-        # won an A-posed bare scan by 8 % and left the body 5.2 mm off it,
-        # against 2.4 mm from the A-pose. So another pose must fit much
-        # better, or reach what the A-pose leaves out: raised arms in a tee
-        # scored within 2 % of the A-pose (the robust distance saturates),
-        # but the A-pose left 12 % of the scan over 10 cm away and the
-        # arms-up start 0.1 % (its error was higher than a T-pose's that
-        # left 12 %).
-        reaching = min(other_rows, key=lambda row: far_shares[row])
-        fitting = best_of(other_rows)
-        if far_shares[best] > POSE_FAR_SHARE and far_shares[reaching] < 0.5 * far_shares[best]:
-            best = reaching
-        elif scores[kept[fitting]] <= (1.0 - POSE_MARGIN) * scores[kept[best]]:
-            best = fitting
+    best = choose_start(
+        [starts[index][1] for index in kept], [scores[index] for index in kept], far_shares
+    )
     chosen_start = starts[kept[best]]
     start_pose = start_pose[kept]
     seconds["facing"] = time.perf_counter() - started
