@@ -10,13 +10,14 @@ and the `Registration` result).
 
 from sizer.frames import AXES, UNITS
 from sizer.registration.fit import FIT, BodyFit, FitSettings, fit_body
-from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
+from sizer.registration.offsets import BARE_OFFSETS, OFFSETS, OffsetSettings, fit_offsets
 from sizer.registration.person import PersonEvidence, check_person, person_evidence
 from sizer.registration.register import UNEXPLAINED, Registration, register
 from sizer.registration.scan import PreparedScan, prepare_scan
 
 __all__ = [
     "AXES",
+    "BARE_OFFSETS",
     "FIT",
     "OFFSETS",
     "UNEXPLAINED",

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from sizer.geometry import mesh_edges, vertex_normals
 from sizer.registration.surface import ScanSurface
 
-__all__ = ["OFFSETS", "OffsetSettings", "fit_offsets", "uniform_laplacian"]
+__all__ = ["BARE_OFFSETS", "OFFSETS", "OffsetSettings", "fit_offsets", "uniform_laplacian"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,12 @@ class OffsetSettings:
 
 
 OFFSETS = OffsetSettings()
+# Bare skin lies within a centimetre or two of a fitted body; matches
+# farther away are other parts of the body. With 5 cm the vertices one
+# camera does not see took offsets of 9.6 mm on average towards such
+# points (a bent-forward cloud 11.5 mm from the true registration, 9.2 at
+# 2 cm; upright 9.9 -> 7.9), and no bare capture explained its scan worse.
+BARE_OFFSETS = OffsetSettings(max_distance=0.02, sigma=0.01)
 
 
 def uniform_laplacian(faces: NDArray[np.integer], num_vertices: int) -> torch.Tensor:

@@ -16,7 +16,7 @@ from sizer.body import BodyModel
 from sizer.body.lbs import unpose_offsets
 from sizer.geometry import MeshBVH, axis_angle_to_matrix, matrix_to_axis_angle, yaw_rotation
 from sizer.registration.fit import FIT, FitSettings, fit_body, fit_steps
-from sizer.registration.offsets import OFFSETS, OffsetSettings, fit_offsets
+from sizer.registration.offsets import BARE_OFFSETS, OFFSETS, OffsetSettings, fit_offsets
 from sizer.registration.orient import find_up
 from sizer.registration.person import check_person
 from sizer.registration.scan import PreparedScan, prepare_scan
@@ -136,7 +136,7 @@ def register(
     units: str = "auto",
     up: str = "auto",
     fit: FitSettings = FIT,
-    offsets: OffsetSettings = OFFSETS,
+    offsets: OffsetSettings | None = None,
     seed: int = 0,
     progress: bool = False,
     bare: bool = False,
@@ -151,7 +151,8 @@ def register(
         faces: (F, 3) its triangles, or None for a point cloud.
         body: the body model (default: `sizer.body.default_body()`).
         units: "auto", "m", "cm", "mm" or "in"; up: "auto" or "+x" ... "-z".
-        fit, offsets: the settings of the two fits.
+        fit, offsets: the settings of the two fits (offsets default:
+            `OFFSETS`, or `BARE_OFFSETS` for a bare scan).
         seed: fixes the surface sampling and the fit's subsampling.
         progress: show a progress bar (stderr) over the fit's steps.
         bare: the scan shows bare skin (underwear, swimwear): the smooth
@@ -195,6 +196,8 @@ def register(
     started = time.perf_counter()
     surface = ScanSurface(scan)
     surface.facing_out_of(body_fit.vertices, model_faces)
+    if offsets is None:
+        offsets = BARE_OFFSETS if bare else OFFSETS
     posed_offsets = fit_offsets(body_fit.vertices, model_faces, surface, offsets)
     dtype = model.template.dtype
     betas = torch.as_tensor(body_fit.betas, dtype=dtype)[None]
