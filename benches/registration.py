@@ -5,7 +5,7 @@ answer. Both cores, as `sizer register` runs.
 
     python benches/registration.py [--subjects 2] [--cells 0.008 0.0025]
 
-The goal is at most 60 s for a 300 k-vertex scan on a 2-core machine.
+The goal is at most 30 s for a 300 k-vertex scan on a 2-core machine.
 """
 
 from __future__ import annotations
