@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-from sizer.registration.fit import (
+from sizer.registration.fit import _select
+from sizer.registration.starts import (
     MIN_FOOT_SHARE,
     POSE_FAR_SHARE,
-    _select,
     choose_start,
     feet_forward,
 )
