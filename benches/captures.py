@@ -1,13 +1,15 @@
 """Registration of captures as real scans come: poses beyond the A-pose,
-any orientation, shapes at the edges of the shape distribution, depth
-cameras with occlusion, other units, a hair bun, no floor, noise. Each is
+any orientation (with the floor turned with the person, or none), shapes
+at the edges of the shape distribution, depth cameras with occlusion,
+other units, a hair bun, noise. Each is
 made from a posed, shaped body with a known answer (the body itself: the
 captures here are bare, so every vertex is skin) and registered as
 `sizer register` does; the table gives, per capture, the phase times and:
 
 - scan -> registration mean and p95 (mm),
-- scan -> smooth body: each scan point's distance to the smooth body, mean
-  and the worst 10 cm patch of the scan (mm),
+- scan -> smooth body: each scan point on skin (within 3 cm of the true
+  body; not the floor, not the bun's hair) to the smooth body, mean and the
+  worst 10 cm patch of the scan (mm),
 - smooth body -> truth: the smooth body's distance to the true body, mean
   and the worst 10 cm patch (mm; the unseen soles and holes count here),
 - correspondence: registration vertex to the true vertex, mean (mm),
@@ -47,6 +49,9 @@ from sizer.registration import register
 
 PHASES = ("prepare", "facing", "coarse", "fine", "offsets")
 PATCH = 0.1  # m
+# m: scan points this close to the bun's own vertices are its hair (the
+# ball's vertices lie about 1.2 cm apart).
+HAIR = 0.015
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,9 @@ CASES = {
     "lying": Case(orientation="lying", floor=False),
     "upside-down": Case(orientation="upside-down", floor=False),
     "any-orientation": Case(orientation="any", floor=False),
+    "tilted-floor": Case(orientation="tilted"),
+    "lying-floor": Case(orientation="lying"),
+    "any-floor": Case(orientation="any"),
     "heavy": Case(shape="heavy"),
     "heavier": Case(shape="heavier"),
     "slim": Case(shape="slim"),
@@ -200,7 +208,13 @@ def evaluate(model: Any, case: Case, seed: int, sample: Any = None) -> dict[str,
         scan_in_body = made.vertices @ to_body[:3, :3].T + to_body[:3, 3]
         faces = model.faces.numpy()
         on_person = MeshBVH(true_in_body, faces).closest_points(scan_in_body).distances
-        seen = scan_in_body[on_person < 0.03]
+        skin = on_person < 0.03
+        if case.bun:
+            # The bun is hair, not skin: no body reaches it, nor should.
+            bun = hair_bun(truth, faces, joints["head"])[0][len(truth) :]
+            bun_in_body = made.from_body(bun) @ to_body[:3, :3].T + to_body[:3, 3]
+            skin &= PointTree(bun_in_body).nearest(scan_in_body, 1).distances[:, 0] > HAIR
+        seen = scan_in_body[skin]
         seen_gaps = MeshBVH(smooth, faces).closest_points(seen).distances
         # About the body's own density (1 cm apart), so 64 neighbours span a patch.
         thinned = np.random.default_rng(0).permutation(len(seen))[:15_000]

@@ -279,6 +279,24 @@ def test_a_person_bending_forward_in_any_orientation_registers(model: body.BodyM
     assert np.linalg.norm(fitted - true_joints, axis=1).mean() <= 30.0  # mm: faces and stands right
 
 
+def test_a_person_on_a_floor_turned_any_way_registers(model: body.BodyModel) -> None:
+    """The capture's axes turned every way with the floor under the feet:
+    the floor, found off the axes, says which way is up (taken for no
+    floor, it and the person were 80 % off and refused)."""
+    truth, joints = _subject(model, "a-pose", "mean")
+    faces = model.faces.numpy()
+    scan_vertices, scan_faces = scan_like(truth, faces, seed=3)
+    capture = scanner_mesh(scan_vertices, scan_faces, joints, 3, orientation="any")
+    registration = register(capture.vertices, capture.faces, body=model, bare=True)
+    assert registration.removed["floor"] > 5000  # the whole floor grid
+    assert 1000 * registration.residuals.mean() <= 3.0
+    assert _errors(registration, capture, truth).mean() <= 10.0
+    true_up = capture.to_capture[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    fitted_up = np.linalg.inv(registration.scan_to_body[:3, :3]) @ np.array([0.0, 0.0, 1.0])
+    cosine = fitted_up @ true_up / (np.linalg.norm(fitted_up) * np.linalg.norm(true_up))
+    assert np.degrees(np.arccos(min(1.0, cosine))) < 1.0
+
+
 def test_a_heavy_bare_body_is_reached_by_the_smooth_body(model: body.BodyModel) -> None:
     """+4 σ of girth, -1 σ of height, bare: the smooth body itself fits the
     belly and breasts (with the clothing weights it stayed 61 mm inside in

@@ -25,7 +25,7 @@ import torch
 from numpy.typing import NDArray
 
 from sizer.geometry import PointTree, rotation_between, yaw_rotation
-from sizer.registration.scan import PreparedScan
+from sizer.registration.scan import PreparedScan, up_name
 
 __all__ = [
     "HYPOTHESIS_POSES",
@@ -175,20 +175,15 @@ def reorient(scan: PreparedScan, up: NDArray[np.float64]) -> PreparedScan:
     frame = np.eye(4)
     frame[:3, :3] = tilt
     original = scan.to_frame[:3, :3] / np.cbrt(np.linalg.det(scan.to_frame[:3, :3]))
-    # The input's own direction that is now up, named like an axis when it
-    # is one.
+    # The input's own direction that is now up.
     seen = original.T @ tilt.T @ np.array([0.0, 0.0, 1.0])
-    name = ", ".join(f"{value:+.2f}" for value in seen)
-    for axis in range(3):
-        if abs(abs(seen[axis]) - 1.0) < 1e-3:
-            name = ("+" if seen[axis] > 0 else "-") + "xyz"[axis]
     return replace(
         scan,
         vertices=(scan.vertices.astype(np.float64) @ tilt.T).astype(np.float32),
         samples=(scan.samples.astype(np.float64) @ tilt.T).astype(np.float32),
         normals=(scan.normals.astype(np.float64) @ tilt.T).astype(np.float32),
         to_frame=frame @ scan.to_frame,
-        up=name if len(name) == 2 else f"({name})",
+        up=up_name(seen),
     )
 
 

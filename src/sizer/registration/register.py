@@ -174,7 +174,7 @@ def register(
     started = time.perf_counter()
     scan: PreparedScan = prepare_scan(vertices, faces, units=units, up=up, seed=seed)
     check_person(scan, seed=seed)
-    if up == "auto" and scan.removed.get("floor", 0) == 0:
+    if up == "auto" and scan.floor is None:
         # No floor to say which way is up: the body model, posed and turned
         # every way, decides (`orient`).
         scan = find_up(model, scan, seed=seed)

@@ -26,8 +26,9 @@ from sizer.geometry import (
     rotation_between,
     sample_surface,
 )
+from sizer.registration.floor import Floor, find_floor
 
-__all__ = ["PreparedScan", "detect_units", "detect_up", "outliers", "prepare_scan"]
+__all__ = ["PreparedScan", "detect_units", "detect_up", "outliers", "prepare_scan", "up_name"]
 MIN_POINTS = 500
 # A standing adult or child is 0.5..2.5 m tall; the unit that puts the
 # scan's height in that range is the scan's unit. Centimetres and inches
@@ -39,9 +40,8 @@ STATURE = 1.7  # m
 # extent there) are outliers: a stray vertex at 1e15 would make every grid
 # and tree after this one useless.
 OUTLIER_REACH = 0.5
-FLOOR_SLAB = 0.015  # m: points this close above the lowest one may be floor
-FOOT_SPAN = 0.7  # m: a slab wider than this both ways is floor, not feet
 FLOOR_CLEARANCE = 0.01  # m: removed above a found floor (the soles go too)
+FLOOR_SAMPLES = 20_000  # points of the raw scan the floor is looked for in
 DEBRIS_SHARE = 0.01  # components smaller than this share of the largest are debris
 CLOUD_CELL = 0.03  # m: the grid that joins a point cloud into components
 SAMPLES = 20_000
@@ -64,12 +64,16 @@ class PreparedScan:
         kept: (V,) bool which input vertices were kept.
         to_frame: (4, 4) the similarity (scale, rotation) taking input
             coordinates to the prepared frame.
-        units, up: what the input was read as.
+        units, up: what the input was read as (`up` an axis of `AXES`, or
+            the input's direction that is up, "(+0.00, +0.97, +0.26)", where
+            a tilted floor or the body model says so).
         parts: the shares of the kept points in its largest connected
             parts (at most three, largest first): a person is one.
         removed: what was dropped (points): "outliers" (far beyond the rest),
             "thinned" (a cloud over `MAX_CLOUD_POINTS`), "floor", "debris"
             (parts under 1 % of the largest).
+        floor: the floor found under the person (input frame and units),
+            or None.
     """
 
     vertices: NDArray[np.float32]
@@ -82,47 +86,41 @@ class PreparedScan:
     up: str
     parts: tuple[float, ...] = (1.0,)
     removed: dict[str, int] = field(default_factory=dict)
+    floor: Floor | None = None
+
+
+def _axis(up: str) -> NDArray[np.float64]:
+    """The unit vector (3,) of an axis of `AXES`."""
+    direction = np.zeros(3)
+    direction["xyz".index(up[1])] = 1.0 if up[0] == "+" else -1.0
+    return direction
 
 
 def _up_rotation(up: str) -> NDArray[np.float64]:
     """The rotation (3, 3) that takes direction `up` to +z (a proper
     rotation: the scan is turned, never mirrored)."""
-    source = np.zeros(3)
-    source["xyz".index(up[1])] = 1.0 if up[0] == "+" else -1.0
-    return rotation_between(source, [0.0, 0.0, 1.0])
+    return rotation_between(_axis(up), [0.0, 0.0, 1.0])
 
 
-def _has_floor(cloud: NDArray[np.float64], axis: int, sign: float) -> bool:
-    """Whether the end of the cloud opposite `sign` along `axis` is a floor:
-    a thin slab spreading wider than any pair of feet in both directions
-    across it (the edge of a floor seen side-on spreads in one only). The
-    units are not known yet, so sizes are shares of the cloud's extent."""
-    extent = float(np.max(np.ptp(cloud, axis=0)))
-    heights = sign * cloud[:, axis]
-    slab = heights < np.percentile(heights, 0.1) + 0.01 * extent
-    if slab.sum() < 10:
-        return False
-    across = np.delete(cloud[slab], axis, axis=1)
-    low, high = np.percentile(across, [2, 98], axis=0)
-    return bool(np.all(high - low > 0.35 * extent))
+def up_name(direction: NDArray[np.floating[Any]]) -> str:
+    """A direction of the input named as its up: an axis of `AXES` where it
+    is one, else its components, "(+0.00, +0.97, +0.26)"."""
+    unit = np.asarray(direction, dtype=np.float64)
+    unit = unit / np.linalg.norm(unit)
+    for axis in range(3):
+        if abs(abs(unit[axis]) - 1.0) < 1e-3:
+            return ("+" if unit[axis] > 0 else "-") + "xyz"[axis]
+    # Rounded before printing, so a component of -0.001 reads +0.00.
+    return "(" + ", ".join(f"{round(float(value), 2) + 0.0:+.2f}" for value in unit) + ")"
 
 
 def detect_up(points: NDArray[np.floating[Any]]) -> str:
-    """The up axis of a standing person. Away from the floor where the
-    scan has one (a floor is wider than the person is tall, so it would
-    mislead the rest); else the coordinate axis of largest extent (a person
-    is taller than wide, arms down or in an A-pose), its sign towards where
-    more of the body lies above mid-height (the torso, arms and head hold
-    more surface than the legs)."""
+    """The up axis of a standing person without a floor (`find_floor`
+    decides where there is one): the coordinate axis of largest extent (a
+    person is taller than wide, arms down or in an A-pose), its sign
+    towards where more of the body lies above mid-height (the torso, arms
+    and head hold more surface than the legs)."""
     cloud = np.asarray(points, dtype=np.float64)
-    floors = [
-        sign + "xyz"[axis]
-        for axis in range(3)
-        for sign in "+-"
-        if _has_floor(cloud, axis, 1.0 if sign == "+" else -1.0)
-    ]
-    if len(floors) == 1:
-        return floors[0]
     low, high = np.percentile(cloud, [0.5, 99.5], axis=0)
     axis = int(np.argmax(high - low))
     middle = 0.5 * (low[axis] + high[axis])
@@ -134,9 +132,16 @@ def detect_units(points: NDArray[np.floating[Any]], up: str) -> str:
     """The unit that makes the person's height (extent along `up`) a
     plausible human height."""
     cloud = np.asarray(points, dtype=np.float64)
-    axis = "xyz".index(up[1])
-    low, high = np.percentile(cloud[:, axis], [0.5, 99.5])
-    height = float(high - low)
+    return _units_of_height(_height_along(cloud, _axis(up)), up)
+
+
+def _height_along(points: NDArray[np.float64], direction: NDArray[np.float64]) -> float:
+    """The extent of `points` along `direction` (central 99 %)."""
+    low, high = np.percentile(points @ direction, [0.5, 99.5])
+    return float(high - low)
+
+
+def _units_of_height(height: float, up: str) -> str:
     plausible = [
         unit
         for unit, metres in UNITS.items()
@@ -162,20 +167,29 @@ def outliers(points: NDArray[np.float64]) -> NDArray[np.bool_]:
     return far
 
 
-def _floor(heights: NDArray[np.float64], horizontal: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """Points of a floor under the feet: a slab at the bottom wider than
-    any pair of feet in both directions, and everything below it."""
-    bottom = float(np.percentile(heights, 0.1))
-    slab = heights < bottom + FLOOR_SLAB
-    if slab.sum() < 10:
-        return np.zeros(len(heights), dtype=bool)
-    low, high = np.percentile(horizontal[slab], [2, 98], axis=0)
-    # Both ways: a walking step's soles span 0.8 m front to back.
-    if float(np.min(high - low)) <= FOOT_SPAN:
-        return np.zeros(len(heights), dtype=bool)
-    level = float(np.median(heights[slab]))
-    floor: NDArray[np.bool_] = heights < level + FLOOR_CLEARANCE
-    return floor
+def _look_for_floor(
+    points: NDArray[np.float64],
+    triangles: NDArray[Any] | None,
+    usable: NDArray[np.bool_],
+    seed: int,
+) -> Floor | None:
+    """`find_floor` on a sample of the usable points: spread over the
+    faces among them by area for a mesh (a floor holds as much surface as
+    the person), drawn at random from a cloud."""
+    if triangles is not None:
+        whole = triangles[usable[triangles].all(axis=1)]
+        if len(whole) == 0:
+            return None
+        surface = points.astype(np.float32)
+        sample_points, face_ids = sample_surface(surface, whole, FLOOR_SAMPLES, seed=seed)
+        sample_normals = face_normals(surface, whole)[face_ids]
+    else:
+        candidates = np.flatnonzero(usable)
+        count = min(FLOOR_SAMPLES, len(candidates))
+        chosen = np.random.default_rng(seed).choice(candidates, count, replace=False)
+        sample_points = points[chosen].astype(np.float32)
+        sample_normals = cloud_normals(sample_points)
+    return find_floor(sample_points, sample_normals, seed=seed)
 
 
 def _signed_volume(vertices: NDArray[np.float32], faces: NDArray[np.int32]) -> float:
@@ -252,13 +266,27 @@ def prepare_scan(
         thinned = int((dropped & ~far).sum())
         far |= dropped
     inlying = points[~far]
-    up = detect_up(inlying) if up == "auto" else up
-    units = detect_units(inlying, up) if units == "auto" else units
+    floor = _look_for_floor(points, triangles, ~far, seed)
+    if up != "auto":
+        up_direction = _axis(up)
+    elif floor is not None:
+        # A floor says which way is up, tilted off the axes or not.
+        up_direction = floor.normal
+        up = up_name(up_direction)
+    else:
+        up = detect_up(inlying)
+        up_direction = _axis(up)
+    turn = rotation_between(up_direction, [0.0, 0.0, 1.0])
+    if units == "auto":
+        units = _units_of_height(_height_along(inlying, up_direction), up)
     to_frame = np.eye(4)
-    to_frame[:3, :3] = UNITS[units] * _up_rotation(up)
+    to_frame[:3, :3] = UNITS[units] * turn
     framed = points @ to_frame[:3, :3].T
     kept = ~far
-    kept[kept] = ~_floor(framed[kept, 2], framed[kept, :2])
+    if floor is not None:
+        # The floor's plane in the prepared frame; everything below it goes too.
+        heights = UNITS[units] * (points[kept] @ floor.normal - floor.level)
+        kept[kept] = heights >= FLOOR_CLEARANCE
     removed = {
         "outliers": int(far.sum()) - thinned,
         "thinned": thinned,
@@ -316,4 +344,5 @@ def prepare_scan(
         up=up,
         parts=shares,
         removed=removed,
+        floor=floor,
     )
