@@ -1,6 +1,7 @@
 """SMPL+D offsets (`sizer.registration.offsets`) against known answers:
 a body seen from one side only keeps its unseen side, the seen side moves
-onto the scan; the ring growth against a naive breadth-first search. Fast:
+onto the scan; the scan samples' pull against sums made by hand; the ring
+growth against a naive breadth-first search. Fast:
 no pose or shape fit runs here."""
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import torch
 
 from sizer import body
 from sizer.geometry import mesh_edges, vertex_normals
-from sizer.registration.offsets import fit_offsets, within_rings
+from sizer.registration.offsets import OFFSETS, _samples_pull, fit_offsets, within_rings
 from sizer.registration.scan import PreparedScan
 from sizer.registration.surface import ScanSurface
 
@@ -94,3 +95,45 @@ def test_within_rings_is_breadth_first_search(model: body.BodyModel, rings: int)
     np.testing.assert_array_equal(
         within_rings(edges, seeds, rings), _naive_rings(edges, seeds, rings)
     )
+
+
+def test_scan_samples_pull_the_corners_they_lie_over(
+    sphere: tuple[np.ndarray, np.ndarray],
+) -> None:
+    """On a convex mesh, samples straight out from a vertex have it as
+    their closest point (barycentric weight 1), and a sample straight out
+    from a face's centroid has the centroid (a third to each corner). Each
+    vertex's pull is the robust weight of its share of the samples (in
+    units of the samples a vertex gets on average), towards itself moved
+    by their weighted mean displacement; every other vertex gets none."""
+    vertices, faces = sphere
+    vertices = vertices.astype(np.float64)
+    equator = np.argsort(np.abs(vertices[:, 2]))
+    vertex = equator[0]
+    # A face none of whose corners is `vertex`.
+    face = next(f for f in range(len(faces)) if vertex not in faces[f] and f > len(faces) // 3)
+    corners = vertices[faces[face]]
+    normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    normal /= np.linalg.norm(normal)
+    radial = vertices[vertex] / np.linalg.norm(vertices[vertex])
+    samples = np.stack(
+        [
+            vertices[vertex] + 0.001 * radial,
+            vertices[vertex] + 0.003 * radial,
+            corners.mean(axis=0) + 0.002 * normal,
+        ]
+    )
+    lifts = np.array([0.001, 0.003, 0.002])
+    surface = ScanSurface(_cloud(samples, np.stack([radial, radial, normal])))
+    weights, targets = _samples_pull(vertices.astype(np.float32), faces, surface, OFFSETS)
+    robust = OFFSETS.sigma**2 / (OFFSETS.sigma**2 + lifts**2)
+    per_sample = len(vertices) / len(samples)
+    expected = np.zeros(len(vertices))
+    expected[vertex] = (robust[0] + robust[1]) * per_sample
+    expected[faces[face]] = robust[2] / 3 * per_sample
+    np.testing.assert_allclose(weights, expected, rtol=1e-4)
+    shift = (robust[0] * 0.001 + robust[1] * 0.003) / (robust[0] + robust[1])
+    np.testing.assert_allclose(targets[vertex], vertices[vertex] + shift * radial, atol=1e-6)
+    np.testing.assert_allclose(targets[faces[face]], corners + 0.002 * normal, atol=1e-6)
+    others = np.setdiff1d(np.arange(len(vertices)), [vertex, *faces[face]])
+    np.testing.assert_allclose(targets[others], vertices[others], atol=1e-6)  # unmoved

@@ -344,6 +344,25 @@ def test_a_clothed_person_with_raised_arms_registers(
     assert np.linalg.norm(fitted - true, axis=1).max() <= 40.0  # mm
 
 
+def test_cloth_hanging_off_a_person_bending_forward_is_registered(
+    model: body.BodyModel, samples: list[Any]
+) -> None:
+    """A sewn tee and trousers bent forward: the tee hangs off the torso
+    where no body vertex's closest scan point reaches it, so only the scan
+    samples' own pull covers it (`OffsetSettings.scan_weight`; without it
+    scan -> registration p95 9.2 mm)."""
+    sample = samples[0]
+    target = named_pose(model, "bend-forward")
+    target[0] = sample["pose"][0]
+    clothed, _ = reposed(model, sample["betas"], sample["pose"], sample["registration"], target)
+    faces = model.faces.numpy()
+    capture = scanner_mesh(*scan_like(clothed.vertices, faces, seed=5), clothed.joints, seed=5)
+    registration = register(capture.vertices, capture.faces, body=model)
+    assert 1000 * registration.residuals.mean() <= 3.0
+    assert 1000 * np.percentile(registration.residuals, 95) <= 8.0
+    assert _errors(registration, capture, clothed.vertices).mean() <= 10.0
+
+
 def test_three_depth_cameras_see_a_walking_person(model: body.BodyModel) -> None:
     truth, _ = _subject(model, "walk", "slim")
     capture = camera_cloud(truth, model.faces.numpy(), seed=3, cameras=3)

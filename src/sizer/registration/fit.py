@@ -137,7 +137,7 @@ class FitSettings:
     # Every other pose: the chamfer ranking put a clothed body bent forward
     # 8th, behind two sits and two arms-up; ten steps of fitting put it
     # first by far (0.49 against 0.67).
-    pose_starts: int = 5
+    pose_starts: int = 6
     facing_probe: int = 10
     facing_keep: int = 4
 

@@ -36,7 +36,18 @@ __all__ = [
     "reorient",
 ]
 
-HYPOTHESIS_POSES = ("a-pose", "t-pose", "arms-up", "bend-forward", "sit", "walk")
+# Arms down by the sides: from the A-pose the fit kept the arms 15 mm off
+# and bent the shins to make up for it (the worst 10 cm patch 11.1 mm off
+# the scan, at a foot; 6.8 from this start).
+HYPOTHESIS_POSES = (
+    "a-pose",
+    "t-pose",
+    "arms-up",
+    "arms-down",
+    "bend-forward",
+    "sit",
+    "walk",
+)
 CLIP = 0.15  # m: a distance counts at most this much in the score
 SCORE_POINTS = 600
 DISTINCT_UP = math.radians(20.0)  # candidate ups closer than this are one
