@@ -6,6 +6,7 @@ python docs/make_figures.py
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -233,12 +234,50 @@ def real_scans_figure(seed: int = 0) -> None:
             (OUT / name).write_bytes((Path(folder) / "registration.png").read_bytes())
 
 
+def size_advice_figure(seed: int = 1) -> str:
+    """Size advice from a bare scan, as `sizer recommend --mesh SCAN --bare`
+    gives it: a scanner mesh of a heavy bare body (+3 σ of girth), every
+    class sized on its own surface; the t-shirt's fit maps in every size,
+    two by two. Returns the table the command prints."""
+    import tempfile
+
+    from PIL import Image
+
+    from sizer.apps import Session, advice_table, recommend_all, save_advice
+    from sizer.body.poses import posed_subject
+    from sizer.data.synth.capture import scanner_mesh
+    from sizer.data.synth.scan import scan_like
+    from sizer.registration import register
+    from sizer.sizes import SIZES
+
+    model = body.load("default")
+    faces = model.faces.numpy().astype(np.int64)
+    subject = posed_subject(model, "a-pose", "heavy")
+    capture = scanner_mesh(
+        *scan_like(subject.vertices, faces, seed=seed), subject.joints, seed=seed
+    )
+    registration = register(capture.vertices, capture.faces, model, bare=True)
+    session = Session(model)
+    advice = recommend_all(registration, session=session)
+    with tempfile.TemporaryDirectory() as folder:
+        save_advice(folder, advice, session)
+        tiles = [Image.open(Path(folder) / f"fit-t-shirt-{size}.png") for size in SIZES]
+        width, height = tiles[0].size
+        sheet = Image.new("RGB", (2 * width, 2 * height), "white")
+        for index, tile in enumerate(tiles):
+            sheet.paste(tile, ((index % 2) * width, (index // 2) * height))
+        sheet.save(OUT / "size_advice.png")
+    return advice_table(advice)
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     garment_grid()
     sewn_grid()
     registration_figure()
     real_scans_figure()
+    # The table beside the picture in the README.
+    sys.stdout.write(size_advice_figure() + "\n")
 
 
 if __name__ == "__main__":

@@ -360,7 +360,7 @@ def test_recommend_command(
     assert lines[0].split(": ")[1] in SIZES
     assert [line.strip().split(":")[0] for line in lines[1:5]] == list(SIZES)
     clothed = _mesh_file(tmp_path, sample["registration"], model.faces.numpy(), "clothed.obj")
-    args = ["recommend", "--class", "t-shirt", "--mesh", str(clothed), "--also", "pants"]
+    args = ["recommend", "--class", "t-shirt", "--mesh", str(clothed), "--wearing", "pants"]
     assert main([*args, "--fit", "loose"]) == 0
     assert "loose fit" in capsys.readouterr().out
 
@@ -383,6 +383,10 @@ def test_recommend_command(
         (["recommend", "--class", "t-shirt", "--betas", "1e30"], "finite values within ±10"),
         (["recommend", "--class", "t-shirt", "--params", "{scalar}"], "expected a list"),
         (["recommend", "--class", "t-shirt", "--params", "{posed}"], "expected pose"),
+        # A scan is bare or clothed, and the command must be told which.
+        (["recommend", "--class", "t-shirt", "--mesh", "{clothed}"], "say whether the scan"),
+        (["recommend", "--class", "t-shirt", "--bare"], "go with --mesh"),
+        (["recommend", "--mesh", "{clothed}", "--wearing", "pants"], "give --class"),
     ],
 )
 def test_bad_input_is_one_line(

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from sizer import _arrays
 from sizer.apps.fitmap import TIGHT_MM, FitMap, fit_map, garment_regions, torso_faces
 from sizer.apps.resize import check_betas, check_pose, check_size, resize_on, sizer_net_for
-from sizer.apps.session import BodySurface, Session
+from sizer.apps.session import BodySurface, PosedBody, Session
 from sizer.body import BodyModel
 from sizer.body.measurements import BodyMeasurements
 from sizer.fit import torso_ease
@@ -53,6 +53,7 @@ __all__ = [
     "choose_size",
     "measure_fits",
     "recommend",
+    "recommend_on",
     "target_gap_mm",
 ]
 
@@ -138,12 +139,30 @@ def recommend(
         raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
     session = session if session is not None else Session(body)
     model = session.body
-    tpl = template(garment_class, model)
-    network = sizer_net_for(garment_class, session, net)
-    index_in = check_size(size_in, "size_in")
     joints, shift = check_pose(pose, trans, model)
     posed = session.posed_body(check_betas(betas, model), joints, shift)
     surface = posed.surface if under is None else posed.under(under)
+    return recommend_on(posed, surface, garment_class, session, garment, size_in, fit, net)
+
+
+def recommend_on(
+    posed: PosedBody,
+    surface: BodySurface,
+    garment_class: str,
+    session: Session,
+    garment: Any | None = None,
+    size_in: str = "M",
+    fit: str = "regular",
+    net: SizerNet | None = None,
+) -> Recommendation:
+    """`recommend` on a body already skinned (`posed`) and the surface
+    the fits are measured against (`surface`, its BVH and measurements
+    built once): what `recommend_all` shares between the classes."""
+    if fit not in FITS:
+        raise ValueError(f"fit: expected one of {sorted(FITS)}, got {fit!r}")
+    tpl = template(garment_class, session.body)
+    network = sizer_net_for(garment_class, session, net)
+    index_in = check_size(size_in, "size_in")
     chart, measurements = chart_for(garment_class, surface)
     if garment is None:
         offsets, index_in = _stand_in(network, chart, index_in)

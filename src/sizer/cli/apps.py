@@ -171,12 +171,23 @@ def _recommend(args: argparse.Namespace) -> int:
     from sizer.apps import Session, parse_mesh, recommend
     from sizer.body import default_body
 
+    if args.mesh is not None and args.bare == bool(args.wearing):
+        raise ValueError(
+            "recommend --mesh: say whether the scan is bare (--bare: every class sized on "
+            "the person's own surface) or which garments it wears (--wearing CLASS...)"
+        )
+    if args.mesh is None and (args.bare or args.wearing):
+        raise ValueError("recommend: --bare and --wearing go with --mesh")
+    if args.mesh is not None and args.bare:
+        return _recommend_bare(args)
+    if args.garment_class is None:
+        raise ValueError("recommend: give --class (every class at once: --mesh SCAN --bare)")
     body = default_body()
     session = Session(body)
     garment = under = None
     if args.mesh is not None:
-        classes = [args.garment_class, *(args.also or [])]
-        parsed = parse_mesh(_registered_mesh(args.mesh, body), classes, session=session)
+        worn = [args.garment_class, *(c for c in args.wearing if c != args.garment_class)]
+        parsed = parse_mesh(_registered_mesh(args.mesh, body), worn, session=session)
         betas, pose, trans = parsed.betas, parsed.pose, parsed.trans
         garment, under = parsed.garments[args.garment_class], parsed.body
     else:
@@ -206,6 +217,27 @@ def _recommend(args: argparse.Namespace) -> int:
             args.out, result, template(args.garment_class, body), surface, faces
         )
         print(f"wrote {', '.join(path.name for path in written)} to {args.out}")
+    return 0
+
+
+def _recommend_bare(args: argparse.Namespace) -> int:
+    from sizer import io
+    from sizer.apps import Session, advice_table, recommend_all, save_advice
+    from sizer.body import default_body
+    from sizer.registration import register
+
+    body = default_body()
+    session = Session(body)
+    mesh = io.load_mesh(args.mesh)
+    faces = mesh.faces if len(mesh.faces) else None
+    registration = register(mesh.vertices, faces, body, progress=True, bare=True)
+    classes = None if args.garment_class is None else [args.garment_class]
+    advice = recommend_all(registration, classes, args.fit, session=session)
+    print(f"{args.mesh}: registered bare: {registration.message}", file=sys.stderr)
+    print(advice_table(advice))
+    if args.out is not None:
+        written = save_advice(args.out, advice, session)
+        print(f"wrote recommendation.json and {len(written) - 1} fit maps to {args.out}")
     return 0
 
 
@@ -377,17 +409,35 @@ def add_commands(commands: Any) -> None:
         "recommend",
         help="recommend a garment size for a body from predicted fit",
         description="Predict the garment in every size on the body (--betas, --params, or "
-        "--mesh, parsed first) with SizerNet and recommend the size whose mean gap to the "
-        "body is nearest the wanted fit's, ruling out sizes that cut into the body or "
-        "cling; print the fit measures behind it (ease at the chest, waist and hip, the "
-        "tight regions) and the size the class's size chart gives the body.",
+        "--mesh) with SizerNet and recommend the size whose mean gap to the body is nearest "
+        "the wanted fit's, ruling out sizes that cut into the body or cling; print the fit "
+        "measures behind it (ease at the chest, waist and hip, the tight regions) and the "
+        "size the class's size chart gives the body. A scan (--mesh) is either bare "
+        "(--bare: registered as skin, every class or --class sized on the person's own "
+        "surface, a table) or clothed (--wearing CLASS...: parsed, the garment of --class "
+        "resized).",
     )
-    advise.add_argument("--class", dest="garment_class", required=True, help="garment class")
     advise.add_argument(
-        "--mesh", type=Path, help="a clothed mesh of the person, registration or raw scan (parsed)"
+        "--class",
+        dest="garment_class",
+        help="garment class (with --mesh SCAN --bare: default every class, as a table)",
     )
     advise.add_argument(
-        "--also", nargs="+", metavar="CLASS", help="with --mesh: the other garment worn"
+        "--mesh", type=Path, help="a mesh of the person, registration or raw scan (registered)"
+    )
+    worn = advise.add_mutually_exclusive_group()
+    worn.add_argument(
+        "--bare",
+        action="store_true",
+        help="with --mesh: the scan shows the person in underwear or swimwear; every garment "
+        "is sized on their own surface",
+    )
+    worn.add_argument(
+        "--wearing",
+        nargs="+",
+        default=[],
+        metavar="CLASS",
+        help="with --mesh: the garments the scan wears (parsed; --class among them)",
     )
     _size(
         advise, "--from", dest="size_in", default="M", help="size of the garment worn (default M)"
@@ -400,7 +450,8 @@ def add_commands(commands: Any) -> None:
         "-o",
         "--out",
         type=Path,
-        help="also write each size's fit map (fit-CLASS-SIZE.png: the gap to the body) here",
+        help="also write each size's fit map (fit-CLASS-SIZE.png: the gap to the body) here; "
+        "with --bare every class's, and recommendation.json",
     )
     advise.set_defaults(run=_recommend)
 
