@@ -1,6 +1,8 @@
 """Time of the applications' calls on shipped networks, networks loaded:
-`recommend` (every size of one class for one body) and `resize_mesh`
-(parse a clothed mesh, resize both garments), with the work each does
+`recommend` (every size of one class for one body), `recommend_all`
+(every size of every class on a bare person's surface; the goal is 30 s
+beyond the registration) and `resize_mesh` (parse a clothed mesh, resize
+both garments), with the work each does
 counted (body skinnings, BVH builds). Runs against any checkout: where
 the applications take no `session`, it times them as they are.
 
@@ -15,8 +17,10 @@ import statistics
 import time
 from collections import Counter
 from collections.abc import Callable
+from types import SimpleNamespace
 from typing import Any
 
+import numpy as np
 import torch
 
 from sizer import _core, body
@@ -91,6 +95,19 @@ def main() -> None:
             clothed, ["t-shirt", "pants"], ["S", "XL"], **options
         ),
     }
+    import sizer.apps
+
+    if hasattr(sizer.apps, "recommend_all"):
+        # The bare body stands for a bare registration: its own surface.
+        person = SimpleNamespace(
+            vertices=clothed,
+            betas=betas,
+            pose=np.zeros((model.num_joints, 3)),
+            body_residuals=np.zeros(1),
+        )
+        calls["recommend_all (10 classes, 4 sizes each)"] = lambda: sizer.apps.recommend_all(
+            person, **options
+        )
     print("| call | median (ms) | skinnings | BVH builds |")
     print("|---|---:|---:|---:|")
     for name, call in calls.items():
